@@ -1,0 +1,14 @@
+"""Shared fixtures: the model is compiled once per test session."""
+
+from __future__ import annotations
+
+import mujoco
+import pytest
+
+from ca_biped.model import build_model
+
+
+@pytest.fixture(scope="session")
+def biped_model() -> mujoco.MjModel:
+    """The default biped model, compiled once."""
+    return build_model()
