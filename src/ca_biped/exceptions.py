@@ -14,8 +14,10 @@ __all__ = [
     "ModelError",
     "NotEnoughDataError",
     "PriorityViolationError",
+    "SectionNotReachedError",
     "SimulationDivergedError",
     "StateCodeError",
+    "TimeStampError",
 ]
 
 
@@ -59,3 +61,16 @@ class LogFormatError(CaBipedError, ValueError):
 
 class NotEnoughDataError(CaBipedError, ValueError):
     """An analysis was given too little data (no full stride, a single rollout, ...)."""
+
+
+class SectionNotReachedError(CaBipedError):
+    """A stride-to-stride (Poincare return) map could not reach its section.
+
+    Raised by a return map when the walker fell, timed out or otherwise failed to
+    reach the next Poincare section (e.g. the next heel strike). Stability analyses
+    propagate it instead of computing multipliers from a failed map.
+    """
+
+
+class TimeStampError(CaBipedError, ValueError):
+    """A time stamp is not finite or goes backwards (e.g. scheduler updates out of order)."""
