@@ -194,6 +194,10 @@ class Simulation:
         # Views into MjData's persistent buffers: reading them costs no lookup.
         self._qpos_joints = d.qpos[self._q_slice]
         self._qvel_joints = d.qvel[self._v_slice]
+        self._qpos_view = self._qpos_joints.view()
+        self._qpos_view.flags.writeable = False
+        self._qvel_view = self._qvel_joints.view()
+        self._qvel_view.flags.writeable = False
 
     # ----------------------------------------------------------------- properties
     @property
@@ -263,6 +267,20 @@ class Simulation:
     def joint_velocities(self) -> np.ndarray:
         """The six joint angular velocities [rad/s] (a copy)."""
         return self._qvel_joints.copy()
+
+    @property
+    def joint_angles_view(self) -> np.ndarray:
+        """Live read-only view of the six joint angles [rad] (no copy; for hot loops)."""
+        return self._qpos_view
+
+    @property
+    def joint_velocities_view(self) -> np.ndarray:
+        """Live read-only view of the six joint velocities [rad/s] (no copy)."""
+        return self._qvel_view
+
+    def foot_x(self, leg: int) -> float:
+        """Forward position of a foot's ankle (0 left, 1 right) [m], world frame."""
+        return float(self._data.xpos[self._foot_ids[leg], 0])
 
     def joint_angle(self, name: str) -> float:
         """One joint angle by name [rad]."""

@@ -1,0 +1,271 @@
+"""The walking controller: the CA scheduler picks each leg's sub-phase, joints track the
+human reference of that sub-phase with PD, and SIMBICON-style feedback keeps balance.
+
+Each control tick:
+
+1. Foot events from the contact sensing: a foot that touches down late in its cycle is a
+   heel strike, a foot that lifts off in pre-swing (or terminal stance) is a toe-off.
+2. The :class:`~ca_biped.scheduler.PhaseScheduler` advances each leg's CA state by its clock
+   and the events, and gives the sub-phase and the phase-local time.
+3. Each joint's target is the sub-phase's fitted reference (:mod:`ca_biped.reference`).
+4. Balance, after Yin, Loken & van de Panne (2007), "SIMBICON: simple biped locomotion
+   control", ACM Trans. Graph. 26(3):
+   * the hip of the leg in IC..TSt (the "stance" leg: half a cycle from the other, by the
+     CA rule) regulates trunk pitch in the world frame; its torque is the trunk PD torque
+     minus the other hip's torque, since both hips act on the trunk;
+   * the other leg's thigh tracks its reference in the world frame, shifted in swing by
+     foot-placement feedback ``c_d * d + c_v * (v - v_target)`` (d: COM ahead of the stance
+     ankle [m], v: COM forward velocity [m/s]).
+
+The PD laws run inside MuJoCo at the physics rate (the motors' affine bias, see
+:meth:`ca_biped.simulation.Simulation.set_pd_gains`); this class sets gains, targets and
+feed-forward torques once per control tick. For a servo with gains (kp, kd), target q*,
+target rate qd* and feed-forward tau_ff, the motor input is
+``ctrl = kp * q* + kd * qd* + tau_ff``, so the motor applies
+``kp (q* - q) + kd (qd* - qd) + tau_ff``, clamped to its torque limit.
+
+World-frame servo on a hip joint: with trunk pitch phi (forward lean +) and thigh angle
+alpha from the vertical (foot forward +), hip flexion is ``q = alpha + phi``. A thigh
+target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hip uses
+``phi = q - alpha_stance``: ``kp_t (phi* - phi) - kd_t phi_dot`` equals a servo on q with
+``q* = phi* + alpha_stance`` and ``qd* = alpha_dot_stance``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ca_biped.ca import EIGHT_STATE
+from ca_biped.control_interface import ControllerTelemetry, LegPhase
+from ca_biped.controller_config import ControllerConfig, load_controller_config
+from ca_biped.reference import ReferenceTrajectories, load_reference
+from ca_biped.scheduler import PhaseScheduler, SchedulerConfig, SchedulerTick
+from ca_biped.simulation import Simulation
+
+__all__ = ["CAWalkingController"]
+
+_HIP, _KNEE, _ANKLE = 0, 1, 2
+_PSW, _ISW, _TST = 4, 5, 3
+
+
+class CAWalkingController:
+    """CA-scheduled, reference-tracking, SIMBICON-balanced walking controller.
+
+    Args:
+        config: Controller parameters; the shipped tuned default when None.
+    """
+
+    def __init__(self, config: ControllerConfig | None = None) -> None:
+        self._cfg = config if config is not None else load_controller_config()
+        cfg = self._cfg
+        self._ref: ReferenceTrajectories = load_reference(cfg.speed_class)
+        self._scheduler = PhaseScheduler(
+            SchedulerConfig(period_s=cfg.period_s, variant=EIGHT_STATE)
+        )
+        self._trunk_target = cfg.trunk_pitch_rad
+        self._inv_period = 1.0 / cfg.period_s
+        self._target = np.zeros(6)
+        self._target_rate = np.zeros(6)
+        self._kp = np.zeros(6)
+        self._kd = np.zeros(6)
+        self._ff = np.zeros(6)
+        self._error = np.zeros(6)
+        self._prev_contact = [True, True]
+        self._stance_leg = 0
+        self._tick: SchedulerTick | None = None
+        self._legs: tuple[LegPhase, LegPhase] | None = None
+
+    # ------------------------------------------------------------------ interface
+    @property
+    def config(self) -> ControllerConfig:
+        """The controller's parameters."""
+        return self._cfg
+
+    @property
+    def control_period_steps(self) -> int:
+        return self._cfg.control_period_steps
+
+    @property
+    def scheduler(self) -> PhaseScheduler:
+        """The CA phase scheduler (read its counters and ticks; do not drive it)."""
+        return self._scheduler
+
+    @property
+    def reference(self) -> ReferenceTrajectories:
+        """The reference trajectories tracked."""
+        return self._ref
+
+    @property
+    def last_error(self) -> np.ndarray:
+        """Reference minus measured joint angles at the last update [rad] (live, no copy)."""
+        return self._error
+
+    def config_dict(self) -> dict[str, Any]:
+        return {"controller": "ca_walking", **self._cfg.to_dict()}
+
+    def pop_transitions(self) -> list[Any]:
+        return self._scheduler.pop_transitions()
+
+    def telemetry(self) -> ControllerTelemetry:
+        tick = self._tick
+        legs = None
+        if tick is not None:
+            legs = (
+                LegPhase(
+                    tick.left_code,
+                    tick.left_sub_phase,
+                    _or_minus_one(tick.left_predicted_code),
+                    tick.left_phase_fraction,
+                    tick.left_cycle_fraction,
+                ),
+                LegPhase(
+                    tick.right_code,
+                    tick.right_sub_phase,
+                    _or_minus_one(tick.right_predicted_code),
+                    tick.right_phase_fraction,
+                    tick.right_cycle_fraction,
+                ),
+            )
+        return ControllerTelemetry(self._target.copy(), self._error.copy(), legs)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, sim: Simulation, rng: np.random.Generator) -> None:
+        """Start mid-gait: left heel strike (IC), right at the start of pre-swing.
+
+        The joints take the reference angles and rates of those phases, the trunk its pitch
+        target, the hips the configured initial forward speed; the walker rests on its
+        lowest foot point. ``rng`` is accepted for the interface; the start is deterministic.
+        """
+        del rng
+        cfg = self._cfg
+        sim.reset()
+        tick = self._scheduler.reset(0.0, left_cycle_fraction=0.0)
+        q = np.zeros(6)
+        qd = np.zeros(6)
+        for leg, c in ((0, tick.left_cycle_fraction), (1, tick.right_cycle_fraction)):
+            angles, rates = self._ref.evaluate_cycle(np.array([c]))
+            q[3 * leg : 3 * leg + 3] = angles[:, 0]
+            # Human thigh angle in the world, seen from this model's trunk pitch.
+            q[3 * leg + _HIP] += self._trunk_target - self._ref.pelvis_tilt_rad
+            qd[3 * leg : 3 * leg + 3] = rates[:, 0] * self._inv_period
+        sim.set_pose(
+            q,
+            base_pitch_rad=self._trunk_target,
+            joint_velocities_radps=qd,
+            base_velocity=(cfg.initial_speed, 0.0, 0.0),
+        )
+        self._prev_contact = [True, True]
+        self._stance_leg = 0
+        self._tick = tick
+        self._ff[:] = 0.0
+        self.update(sim)
+
+    # ------------------------------------------------------------------ control
+    def update(self, sim: Simulation) -> None:
+        """One control tick: events -> CA scheduler -> references -> servo commands."""
+        cfg = self._cfg
+        contacts = sim.foot_contacts()
+        in_contact = contacts.in_contact
+        prev_tick = self._tick
+        assert prev_tick is not None, "reset() must be called before update()"
+        c_prev = (prev_tick.left_cycle_fraction, prev_tick.right_cycle_fraction)
+        codes_prev = (prev_tick.left_code, prev_tick.right_code)
+        hs = [False, False]
+        to = [False, False]
+        for leg in (0, 1):
+            now = bool(in_contact[leg])
+            if now and not self._prev_contact[leg] and c_prev[leg] >= cfg.heel_strike_min_cycle:
+                hs[leg] = True
+            elif not now and self._prev_contact[leg] and (codes_prev[leg] & 7) == _PSW:
+                to[leg] = True
+            self._prev_contact[leg] = now
+        tick = self._scheduler.update(sim.time_s, (hs[0], hs[1]), (to[0], to[1]))
+        self._tick = tick
+
+        q = sim.joint_angles_view
+        qd = sim.joint_velocities_view
+        base = sim.base_state()
+        phi, phi_dot = base.pitch_rad, base.pitch_rate_radps
+
+        # Which leg is "stance" for trunk control: the one in IC..TSt.
+        left_sub = tick.left_code & 7
+        right_sub = tick.right_code & 7
+        if left_sub < _PSW <= right_sub:
+            stance = 0
+        elif right_sub < _PSW <= left_sub:
+            stance = 1
+        else:
+            stance = self._stance_leg
+        self._stance_leg = stance
+        swing = 1 - stance
+
+        target = self._target
+        rate = self._target_rate
+        kp = self._kp
+        kd = self._kd
+        ff = self._ff
+        subs = (left_sub, right_sub)
+        fracs = (tick.left_phase_fraction, tick.right_phase_fraction)
+        for leg in (0, 1):
+            angles, drates = self._ref.evaluate(subs[leg], fracs[leg])
+            i = 3 * leg
+            target[i : i + 3] = angles
+            rate[i : i + 3] = drates * self._inv_period
+            stance_gains = subs[leg] <= _PSW
+            if stance_gains:
+                kp[i + _KNEE] = cfg.kp_stance_knee
+                kd[i + _KNEE] = cfg.kd_stance_knee
+                kp[i + _ANKLE] = cfg.kp_stance_ankle
+                kd[i + _ANKLE] = cfg.kd_stance_ankle
+            else:
+                kp[i + _KNEE] = cfg.kp_swing_knee
+                kd[i + _KNEE] = cfg.kd_swing_knee
+                kp[i + _ANKLE] = cfg.kp_swing_ankle
+                kd[i + _ANKLE] = cfg.kd_swing_ankle
+                target[i + _ANKLE] += cfg.swing_ankle_offset_rad
+            if subs[leg] in (_TST, _PSW):
+                shortfall = cfg.target_speed_mps - base.vx_mps
+                target[i + _ANKLE] += cfg.pushoff_ankle_offset_rad - cfg.pushoff_speed_gain * max(
+                    0.0, shortfall
+                )
+            if subs[leg] < _PSW:
+                target[i + _KNEE] += cfg.stance_knee_offset_rad
+        ff[:] = 0.0
+
+        # Swing (or pre-swing) hip: world-frame thigh target with foot-placement feedback.
+        j = 3 * swing + _HIP
+        # The data's hip flexion is against a pelvis tilted forward by pelvis_tilt_rad, so
+        # the human thigh's angle from the vertical is hip - tilt.
+        thigh_target = target[j] - self._ref.pelvis_tilt_rad + cfg.thigh_offset_rad
+        if subs[swing] >= _ISW:
+            com = sim.data.subtree_com[0]
+            d = float(com[0]) - sim.foot_x(stance)
+            # Trunk frame velocity stands in for the COM's: the trunk carries 68 % of the
+            # mass and reading it costs nothing.
+            v = base.vx_mps
+            thigh_target += cfg.c_d * d + cfg.c_v * (v - cfg.target_speed_mps)
+            thigh_target += cfg.swing_hip_offset_rad
+        target[j] = thigh_target + phi
+        rate[j] = rate[j] + phi_dot
+        kp[j] = cfg.kp_swing_hip
+        kd[j] = cfg.kd_swing_hip
+
+        # Stance hip: trunk pitch in the world frame, minus the swing hip's torque.
+        k = 3 * stance + _HIP
+        alpha = float(q[k]) - phi
+        alpha_dot = float(qd[k]) - phi_dot
+        target[k] = self._trunk_target + alpha
+        rate[k] = alpha_dot
+        kp[k] = cfg.kp_trunk
+        kd[k] = cfg.kd_trunk
+        ff[k] = -float(sim.data.actuator_force[j])
+
+        np.subtract(target, q, out=self._error)
+        sim.set_pd_gains(kp, kd)
+        sim.set_ctrl(kp * target + kd * rate + ff)
+
+
+def _or_minus_one(code: int | None) -> int:
+    return -1 if code is None else code

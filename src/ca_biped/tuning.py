@@ -1,0 +1,212 @@
+"""Tuning the walking controller's parameters by derivative-free global search.
+
+Method: :func:`scipy.optimize.differential_evolution` (Storn & Price 1997). Why: the
+objective is a whole rollout, so it has no gradient and jumps where the walker starts or
+stops falling; DE is global, needs only bounds, is deterministic for a seed, and
+evaluates a population in parallel on local cores (``workers``) with no extra dependency.
+CMA-ES would do as well but is not in scipy.
+
+Objective (minimised), for a rollout of ``duration_s`` on flat ground:
+
+* if the walker falls at time T: ``1000 + 100 * (duration_s - T) / duration_s`` (any fall is
+  worse than any walk; a later fall is better than an earlier one);
+* otherwise: the mean over hip, knee and ankle of the RMS deviation [deg] between the joint
+  angles and the reference of the CA's current sub-phase, plus ``speed_weight`` times the
+  deviation of the mean speed from the target [m/s], plus a penalty per scheduler
+  mismatch or priority violation per stride.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ca_biped.controller import CAWalkingController
+from ca_biped.controller_config import ControllerConfig
+from ca_biped.exceptions import SimulationDivergedError
+from ca_biped.simulation import Simulation
+
+__all__ = ["TUNED_BOUNDS", "WalkScore", "evaluate_walk", "tune_controller"]
+
+# Parameter -> (low, high) search range.
+TUNED_BOUNDS: dict[str, tuple[float, float]] = {
+    "period_s": (0.95, 1.25),
+    "target_speed_mps": (0.9, 1.4),
+    "trunk_pitch_rad": (-0.1, 0.25),
+    "thigh_offset_rad": (-0.15, 0.2),
+    "kp_trunk": (300.0, 2500.0),
+    "kd_trunk": (30.0, 250.0),
+    "kp_stance_knee": (200.0, 1500.0),
+    "kd_stance_knee": (10.0, 100.0),
+    "kp_stance_ankle": (50.0, 600.0),
+    "kd_stance_ankle": (5.0, 50.0),
+    "kp_swing_hip": (100.0, 900.0),
+    "kd_swing_hip": (10.0, 80.0),
+    "kp_swing_knee": (50.0, 500.0),
+    "kd_swing_knee": (5.0, 50.0),
+    "kp_swing_ankle": (30.0, 300.0),
+    "c_d": (0.0, 1.0),
+    "c_v": (0.0, 0.8),
+    "swing_hip_offset_rad": (-0.2, 0.3),
+    "stance_knee_offset_rad": (-0.3, 0.1),
+    "pushoff_ankle_offset_rad": (-0.2, 0.3),
+    "swing_ankle_offset_rad": (0.0, 0.3),
+}
+
+FALL_HIP_HEIGHT_M = 0.55  # hips below this: fallen [m]
+FALL_PITCH_RAD = 1.0  # trunk pitch beyond this: fallen [rad]
+
+
+class WalkScore(NamedTuple):
+    """Outcome of one evaluation rollout."""
+
+    cost: float
+    fell: bool
+    time_s: float  # simulated time reached [s]
+    distance_m: float
+    tracking_rmse_deg: tuple[float, float, float]  # hip, knee, ankle
+    heel_strikes: int  # left-leg heel strikes (strides)
+    mismatches: int
+    violations: int
+
+
+def evaluate_walk(
+    config: ControllerConfig, duration_s: float = 20.0, speed_weight: float = 10.0
+) -> WalkScore:
+    """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc)."""
+    sim = Simulation()
+    ctl = CAWalkingController(config)
+    ctl.reset(sim, np.random.default_rng(0))
+    n = ctl.control_period_steps
+    sq = np.zeros(6)
+    ticks = 0
+    fell = False
+    strikes = 0
+    start_x = sim.base_state().x_m
+    try:
+        while sim.time_s < duration_s:
+            ctl.update(sim)
+            sim.step(n)
+            err = ctl.last_error
+            sq += err * err
+            ticks += 1
+            base = sim.base_state()
+            if base.z_m < FALL_HIP_HEIGHT_M or abs(base.pitch_rad) > FALL_PITCH_RAD:
+                fell = True
+                break
+            for tr in ctl.pop_transitions():
+                if tr.leg == 0 and tr.to_code == 0:
+                    strikes += 1
+    except SimulationDivergedError:
+        fell = True
+    t = sim.time_s
+    distance = sim.base_state().x_m - start_x
+    rms = np.degrees(np.sqrt(sq / max(ticks, 1)))
+    per_joint = tuple(float((rms[i] + rms[i + 3]) / 2) for i in range(3))
+    sched = ctl.scheduler
+    if fell:
+        cost = 1000.0 + 100.0 * (duration_s - t) / duration_s
+    else:
+        speed = distance / t
+        expected = duration_s / config.period_s
+        cost = (
+            float(np.mean(per_joint))
+            + speed_weight * abs(speed - config.target_speed_mps)
+            + 5.0 * (sched.mismatch_count + sched.violation_count) / max(expected, 1.0)
+            + 20.0 * max(0.0, 0.8 * expected - strikes) / expected
+        )
+    return WalkScore(
+        cost,
+        fell,
+        t,
+        distance,
+        (per_joint[0], per_joint[1], per_joint[2]),
+        strikes,
+        sched.mismatch_count,
+        sched.violation_count,
+    )
+
+
+def _config_from_vector(base: ControllerConfig, names: tuple[str, ...], x: np.ndarray) -> Any:
+    changes: dict[str, Any] = {name: float(v) for name, v in zip(names, x, strict=True)}
+    # Swing-ankle damping follows its stiffness (critical-ish ratio), one fewer dimension.
+    if "kp_swing_ankle" in changes:
+        changes["kd_swing_ankle"] = 0.1 * changes["kp_swing_ankle"]
+    return dataclasses.replace(base, **changes)
+
+
+def _objective(
+    x: np.ndarray, base: ControllerConfig, names: tuple[str, ...], duration_s: float
+) -> float:
+    try:
+        cfg = _config_from_vector(base, names, x)
+    except ValueError:
+        return 2000.0
+    return evaluate_walk(cfg, duration_s).cost
+
+
+def tune_controller(
+    base: ControllerConfig,
+    *,
+    duration_s: float = 20.0,
+    max_iterations: int = 30,
+    population: int = 8,
+    seed: int = 0,
+    workers: int = 1,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    callback: Callable[[int, float, ControllerConfig], None] | None = None,
+) -> tuple[ControllerConfig, WalkScore]:
+    """Search the parameters in ``bounds`` (default :data:`TUNED_BOUNDS`) from ``base``.
+
+    Args:
+        base: Starting config; it is put in the initial population.
+        duration_s: Simulated time of each evaluation rollout [s].
+        max_iterations: DE generations.
+        population: DE population size multiplier (population * n_params members).
+        seed: Seed of the search (the rollouts themselves are deterministic).
+        workers: Parallel evaluation processes.
+        bounds: Parameter ranges.
+        callback: Called after each generation with (generation, best cost, best config).
+
+    Returns:
+        The best config and its score.
+    """
+    from scipy.optimize import differential_evolution
+
+    space = bounds or TUNED_BOUNDS
+    names = tuple(space)
+    lo = np.array([space[n][0] for n in names])
+    hi = np.array([space[n][1] for n in names])
+    x0 = np.clip(np.array([float(getattr(base, n)) for n in names]), lo, hi)
+    generation = [0]
+
+    def report(intermediate_result: Any) -> None:
+        generation[0] += 1
+        if callback is not None:
+            cfg = _config_from_vector(base, names, intermediate_result.x)
+            callback(generation[0], float(intermediate_result.fun), cfg)
+
+    result = differential_evolution(
+        _objective,
+        list(zip(lo, hi, strict=True)),
+        args=(base, names, duration_s),
+        x0=x0,
+        maxiter=max_iterations,
+        popsize=population,
+        seed=seed,
+        workers=workers,
+        updating="deferred" if workers != 1 else "immediate",
+        polish=False,
+        tol=0.0,
+        init="sobol",
+        callback=report,
+    )
+    best = _config_from_vector(base, names, result.x)
+    score = evaluate_walk(best, duration_s)
+    if not math.isfinite(score.cost):
+        raise RuntimeError("tuning produced a non-finite cost")
+    return best, score
