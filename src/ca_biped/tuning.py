@@ -27,7 +27,9 @@ import numpy as np
 
 from ca_biped.controller import CAWalkingController
 from ca_biped.controller_config import ControllerConfig
-from ca_biped.exceptions import SimulationDivergedError
+from ca_biped.exceptions import NotEnoughDataError
+from ca_biped.gait_metrics import GaitMetrics, compute_gait_metrics
+from ca_biped.recording import record_walk
 from ca_biped.simulation import Simulation
 
 __all__ = ["TUNED_BOUNDS", "WalkScore", "evaluate_walk", "tune_controller"]
@@ -57,9 +59,6 @@ TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     "swing_ankle_offset_rad": (0.0, 0.3),
 }
 
-FALL_HIP_HEIGHT_M = 0.55  # hips below this: fallen [m]
-FALL_PITCH_RAD = 1.0  # trunk pitch beyond this: fallen [rad]
-
 
 class WalkScore(NamedTuple):
     """Outcome of one evaluation rollout."""
@@ -72,6 +71,7 @@ class WalkScore(NamedTuple):
     heel_strikes: int  # left-leg heel strikes (strides)
     mismatches: int
     violations: int
+    metrics: GaitMetrics | None  # None when the walk fell or was too short to measure
 
 
 def evaluate_walk(
@@ -80,55 +80,67 @@ def evaluate_walk(
     """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc)."""
     sim = Simulation()
     ctl = CAWalkingController(config)
-    ctl.reset(sim, np.random.default_rng(0))
-    n = ctl.control_period_steps
-    sq = np.zeros(6)
-    ticks = 0
-    fell = False
-    strikes = 0
-    start_x = sim.base_state().x_m
-    try:
-        while sim.time_s < duration_s:
-            ctl.update(sim)
-            sim.step(n)
-            err = ctl.last_error
-            sq += err * err
-            ticks += 1
-            base = sim.base_state()
-            if base.z_m < FALL_HIP_HEIGHT_M or abs(base.pitch_rad) > FALL_PITCH_RAD:
-                fell = True
-                break
-            for tr in ctl.pop_transitions():
-                if tr.leg == 0 and tr.to_code == 0:
-                    strikes += 1
-    except SimulationDivergedError:
-        fell = True
-    t = sim.time_s
-    distance = sim.base_state().x_m - start_x
-    rms = np.degrees(np.sqrt(sq / max(ticks, 1)))
+    rec = record_walk(sim, ctl, duration_s)
+    t = float(rec.time_s[-1]) if len(rec.time_s) else 0.0
+    distance = float(rec.base[-1, 0] - rec.base[0, 0]) if len(rec.time_s) else 0.0
+    rms = np.degrees(np.sqrt(np.mean(rec.tracking_error_rad**2, axis=0)))
     per_joint = tuple(float((rms[i] + rms[i + 3]) / 2) for i in range(3))
+    strikes = sum(1 for tr in rec.transitions if tr.leg == 0 and tr.to_code == 0)
     sched = ctl.scheduler
-    if fell:
+    metrics = None
+    if not rec.fell:
+        try:
+            metrics = compute_gait_metrics(
+                rec.time_s,
+                rec.joint_angles_rad,
+                rec.foot_normal_n,
+                rec.base[:, 0],
+                speed_class=config.speed_class,
+            )
+        except (NotEnoughDataError, ValueError):
+            metrics = None
+    if rec.fell or metrics is None:
         cost = 1000.0 + 100.0 * (duration_s - t) / duration_s
     else:
-        speed = distance / t
+        cost = human_deviation_cost(metrics, config.target_speed_mps, speed_weight)
         expected = duration_s / config.period_s
-        cost = (
-            float(np.mean(per_joint))
-            + speed_weight * abs(speed - config.target_speed_mps)
-            + 5.0 * (sched.mismatch_count + sched.violation_count) / max(expected, 1.0)
-            + 20.0 * max(0.0, 0.8 * expected - strikes) / expected
-        )
+        cost += 5.0 * (sched.mismatch_count + sched.violation_count) / max(expected, 1.0)
     return WalkScore(
         cost,
-        fell,
+        rec.fell,
         t,
         distance,
         (per_joint[0], per_joint[1], per_joint[2]),
         strikes,
         sched.mismatch_count,
         sched.violation_count,
+        metrics,
     )
+
+
+# Targets of issue 4 the cost pulls towards (human values).
+_STANCE_SHARE = 0.60
+_DOUBLE_SUPPORT = 0.20
+_CADENCE = 110.0  # steps/min
+
+
+def human_deviation_cost(
+    metrics: GaitMetrics, target_speed_mps: float, speed_weight: float
+) -> float:
+    """Deviation of a walk from the human reference (lower is better).
+
+    Sum over hip, knee and ankle of the RMSE [deg] of the mean normalised cycle against the
+    human mean plus 10 * (1 - Pearson r), and penalties on speed [m/s], stance share,
+    double support and cadence.
+    """
+    cost = 0.0
+    for comparison in metrics.comparison.values():
+        cost += comparison.rmse_deg / 3.0 + 10.0 * (1.0 - comparison.pearson_r)
+    cost += speed_weight * abs(metrics.speed_mps - target_speed_mps)
+    cost += 50.0 * abs(metrics.stance_share - _STANCE_SHARE)
+    cost += 50.0 * abs(metrics.double_support_share - _DOUBLE_SUPPORT)
+    cost += 0.1 * abs(metrics.cadence_steps_per_min - _CADENCE)
+    return float(cost)
 
 
 def _config_from_vector(base: ControllerConfig, names: tuple[str, ...], x: np.ndarray) -> Any:
