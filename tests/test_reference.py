@@ -71,3 +71,13 @@ def test_point_and_vector_evaluation_agree() -> None:
 def test_unknown_speed_class() -> None:
     with pytest.raises(ValueError, match="VerySlow, Slow, Free"):
         load_reference("Brisk")
+
+
+def test_float_evaluation_matches_numpy() -> None:
+    ref = load_reference("Free")
+    for k in range(8):
+        for s in (0.0, 0.25, 0.5, 1.0):
+            values, rates = ref.evaluate(k, s)
+            fast = ref.evaluate_floats(k, s)
+            np.testing.assert_allclose(fast[:3], values, atol=1e-12)
+            np.testing.assert_allclose(fast[3:], rates, atol=1e-9)

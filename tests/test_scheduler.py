@@ -525,3 +525,39 @@ def test_random_event_sequences_keep_the_invariants(
     assert (last_code[0], last_code[1]) == ticks[-1].codes
     assert s.mismatch_count == sum(tr.mismatch for tr in records)
     assert s.violation_count == len(s.pop_violations())
+
+
+def test_hold_stance_for_contralateral_strike() -> None:
+    """With the option, pre-swing starts only at the other leg's heel strike (the rule)."""
+    from ca_biped.scheduler import PhaseScheduler, SchedulerConfig
+
+    sched = PhaseScheduler(SchedulerConfig(period_s=1.0, hold_stance_for_contralateral_strike=True))
+    # Right starts in PSw at 50 %; let it swing (toe-off) and hold at the end of TSw.
+    tick = sched.update(0.05, toe_off=(False, True))
+    assert tick.right_sub_phase == "ISw"
+    tick = sched.update(0.45)
+    assert tick.right_sub_phase == "TSw"
+    # Left reaches the end of TSt (50 %) while right is still in the air: it waits.
+    tick = sched.update(0.6)
+    assert tick.left_sub_phase == "TSt"
+    assert tick.left_phase_fraction == 1.0
+    assert tick.right_sub_phase == "TSw"
+    assert sched.violation_count == 0
+    # Right heel strike: right -> IC, left -> PSw by the rule.
+    sched.pop_transitions()
+    tick = sched.update(0.62, heel_strike=(False, True))
+    assert (tick.left_sub_phase, tick.right_sub_phase) == ("PSw", "IC")
+    causes = {(int(t.leg), t.cause) for t in sched.pop_transitions()}
+    assert causes == {(1, "event"), (0, "rule")}
+    # Without the option the left clock walks into PSw on its own.
+    free = PhaseScheduler(SchedulerConfig(period_s=1.0))
+    free.update(0.05, toe_off=(False, True))
+    assert free.update(0.6).left_sub_phase == "PSw"
+
+
+def test_hold_stance_flag_must_be_bool() -> None:
+    from ca_biped.exceptions import ConfigError
+    from ca_biped.scheduler import SchedulerConfig
+
+    with pytest.raises(ConfigError, match="hold_stance_for_contralateral_strike"):
+        SchedulerConfig(hold_stance_for_contralateral_strike=1)  # type: ignore[arg-type]

@@ -62,16 +62,20 @@ class CAWalkingController:
         cfg = self._cfg
         self._ref: ReferenceTrajectories = load_reference(cfg.speed_class)
         self._scheduler = PhaseScheduler(
-            SchedulerConfig(period_s=cfg.period_s, variant=EIGHT_STATE)
+            SchedulerConfig(
+                period_s=cfg.period_s,
+                variant=EIGHT_STATE,
+                hold_stance_for_contralateral_strike=True,
+            )
         )
         self._trunk_target = cfg.trunk_pitch_rad
         self._inv_period = 1.0 / cfg.period_s
+        self._pelvis_tilt = self._ref.pelvis_tilt_rad
         self._target = np.zeros(6)
-        self._target_rate = np.zeros(6)
-        self._kp = np.zeros(6)
-        self._kd = np.zeros(6)
-        self._ff = np.zeros(6)
         self._error = np.zeros(6)
+        self._gain_key: tuple[int, bool, bool] | None = None
+        self._kp_list = [0.0] * 6
+        self._kd_list = [0.0] * 6
         self._prev_contact = [True, True]
         self._stance_leg = 0
         self._tick: SchedulerTick | None = None
@@ -159,35 +163,37 @@ class CAWalkingController:
         self._prev_contact = [True, True]
         self._stance_leg = 0
         self._tick = tick
-        self._ff[:] = 0.0
+        self._gain_key = None
         self.update(sim)
 
     # ------------------------------------------------------------------ control
     def update(self, sim: Simulation) -> None:
-        """One control tick: events -> CA scheduler -> references -> servo commands."""
+        """One control tick: events -> CA scheduler -> references -> servo commands.
+
+        Written in plain Python floats: at six joints, numpy's per-call overhead costs
+        more than the arithmetic.
+        """
         cfg = self._cfg
-        contacts = sim.foot_contacts()
-        in_contact = contacts.in_contact
+        left_fz, right_fz = sim.foot_normal_forces()
+        threshold = sim.contact_threshold_n
         prev_tick = self._tick
         assert prev_tick is not None, "reset() must be called before update()"
-        c_prev = (prev_tick.left_cycle_fraction, prev_tick.right_cycle_fraction)
-        codes_prev = (prev_tick.left_code, prev_tick.right_code)
-        hs = [False, False]
-        to = [False, False]
-        for leg in (0, 1):
-            now = bool(in_contact[leg])
-            if now and not self._prev_contact[leg] and c_prev[leg] >= cfg.heel_strike_min_cycle:
-                hs[leg] = True
-            elif not now and self._prev_contact[leg] and (codes_prev[leg] & 7) == _PSW:
-                to[leg] = True
-            self._prev_contact[leg] = now
-        tick = self._scheduler.update(sim.time_s, (hs[0], hs[1]), (to[0], to[1]))
+        prev_contact = self._prev_contact
+        min_cycle = cfg.heel_strike_min_cycle
+        left_now = left_fz > threshold
+        right_now = right_fz > threshold
+        hs_l = left_now and not prev_contact[0] and prev_tick.left_cycle_fraction >= min_cycle
+        hs_r = right_now and not prev_contact[1] and prev_tick.right_cycle_fraction >= min_cycle
+        to_l = not left_now and prev_contact[0] and (prev_tick.left_code & 7) == _PSW
+        to_r = not right_now and prev_contact[1] and (prev_tick.right_code & 7) == _PSW
+        prev_contact[0] = left_now
+        prev_contact[1] = right_now
+        tick = self._scheduler.update(sim.time_s, (hs_l, hs_r), (to_l, to_r))
         self._tick = tick
 
         q = sim.joint_angles_view
         qd = sim.joint_velocities_view
-        base = sim.base_state()
-        phi, phi_dot = base.pitch_rad, base.pitch_rate_radps
+        phi, phi_dot, vx = sim.base_pitch_rate_vx()
 
         # Which leg is "stance" for trunk control: the one in IC..TSt.
         left_sub = tick.left_code & 7
@@ -200,71 +206,90 @@ class CAWalkingController:
             stance = self._stance_leg
         self._stance_leg = stance
         swing = 1 - stance
-
-        target = self._target
-        rate = self._target_rate
-        kp = self._kp
-        kd = self._kd
-        ff = self._ff
         subs = (left_sub, right_sub)
-        fracs = (tick.left_phase_fraction, tick.right_phase_fraction)
+
+        ev = self._ref.evaluate_floats
+        inv_period = self._inv_period
+        hl, kl, al, dhl, dkl, dal = ev(left_sub, tick.left_phase_fraction)
+        hr, kr, ar, dhr, dkr, dar = ev(right_sub, tick.right_phase_fraction)
+        target = [hl, kl, al, hr, kr, ar]
+        rate = [
+            dhl * inv_period,
+            dkl * inv_period,
+            dal * inv_period,
+            dhr * inv_period,
+            dkr * inv_period,
+            dar * inv_period,
+        ]
         for leg in (0, 1):
-            angles, drates = self._ref.evaluate(subs[leg], fracs[leg])
+            sub = subs[leg]
             i = 3 * leg
-            target[i : i + 3] = angles
-            rate[i : i + 3] = drates * self._inv_period
-            stance_gains = subs[leg] <= _PSW
-            if stance_gains:
-                kp[i + _KNEE] = cfg.kp_stance_knee
-                kd[i + _KNEE] = cfg.kd_stance_knee
-                kp[i + _ANKLE] = cfg.kp_stance_ankle
-                kd[i + _ANKLE] = cfg.kd_stance_ankle
-            else:
-                kp[i + _KNEE] = cfg.kp_swing_knee
-                kd[i + _KNEE] = cfg.kd_swing_knee
-                kp[i + _ANKLE] = cfg.kp_swing_ankle
-                kd[i + _ANKLE] = cfg.kd_swing_ankle
+            if sub > _PSW:
                 target[i + _ANKLE] += cfg.swing_ankle_offset_rad
-            if subs[leg] in (_TST, _PSW):
-                shortfall = cfg.target_speed_mps - base.vx_mps
-                target[i + _ANKLE] += cfg.pushoff_ankle_offset_rad - cfg.pushoff_speed_gain * max(
-                    0.0, shortfall
-                )
-            if subs[leg] < _PSW:
+            elif sub >= _TST:
+                shortfall = cfg.target_speed_mps - vx
+                push = cfg.pushoff_ankle_offset_rad
+                if shortfall > 0.0:
+                    push -= cfg.pushoff_speed_gain * shortfall
+                target[i + _ANKLE] += push
+            if sub < _PSW:
                 target[i + _KNEE] += cfg.stance_knee_offset_rad
-        ff[:] = 0.0
 
         # Swing (or pre-swing) hip: world-frame thigh target with foot-placement feedback.
         j = 3 * swing + _HIP
         # The data's hip flexion is against a pelvis tilted forward by pelvis_tilt_rad, so
         # the human thigh's angle from the vertical is hip - tilt.
-        thigh_target = target[j] - self._ref.pelvis_tilt_rad + cfg.thigh_offset_rad
+        thigh_target = target[j] - self._pelvis_tilt + cfg.thigh_offset_rad
         if subs[swing] >= _ISW:
-            com = sim.data.subtree_com[0]
-            d = float(com[0]) - sim.foot_x(stance)
+            d = sim.com_x() - sim.foot_x(stance)
             # Trunk frame velocity stands in for the COM's: the trunk carries 68 % of the
             # mass and reading it costs nothing.
-            v = base.vx_mps
-            thigh_target += cfg.c_d * d + cfg.c_v * (v - cfg.target_speed_mps)
+            thigh_target += cfg.c_d * d + cfg.c_v * (vx - cfg.target_speed_mps)
             thigh_target += cfg.swing_hip_offset_rad
         target[j] = thigh_target + phi
-        rate[j] = rate[j] + phi_dot
-        kp[j] = cfg.kp_swing_hip
-        kd[j] = cfg.kd_swing_hip
+        rate[j] += phi_dot
 
         # Stance hip: trunk pitch in the world frame, minus the swing hip's torque.
         k = 3 * stance + _HIP
         alpha = float(q[k]) - phi
-        alpha_dot = float(qd[k]) - phi_dot
         target[k] = self._trunk_target + alpha
-        rate[k] = alpha_dot
-        kp[k] = cfg.kp_trunk
-        kd[k] = cfg.kd_trunk
-        ff[k] = -float(sim.data.actuator_force[j])
+        rate[k] = float(qd[k]) - phi_dot
+        ff_stance_hip = -sim.actuator_force(j)
 
-        np.subtract(target, q, out=self._error)
-        sim.set_pd_gains(kp, kd)
-        sim.set_ctrl(kp * target + kd * rate + ff)
+        # Gains change only when a leg changes between stance and swing or the stance leg
+        # swaps; rewrite the model's bias parameters only then.
+        key = (stance, left_sub <= _PSW, right_sub <= _PSW)
+        if key != self._gain_key:
+            self._gain_key = key
+            kp, kd = self._gains_for(stance, subs)
+            self._kp_list, self._kd_list = kp, kd
+            sim.set_pd_gains(kp, kd)
+        kp = self._kp_list
+        kd = self._kd_list
+        ctrl = [kp[i] * target[i] + kd[i] * rate[i] for i in range(6)]
+        ctrl[k] += ff_stance_hip
+        sim.set_ctrl(ctrl)
+        err = self._error
+        err[:] = target
+        err -= q
+        self._target[:] = target
+
+    def _gains_for(self, stance: int, subs: tuple[int, int]) -> tuple[list[float], list[float]]:
+        cfg = self._cfg
+        kp = [0.0] * 6
+        kd = [0.0] * 6
+        for leg in (0, 1):
+            i = 3 * leg
+            if subs[leg] <= _PSW:
+                kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
+                kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_stance_ankle, cfg.kd_stance_ankle
+            else:
+                kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_swing_knee, cfg.kd_swing_knee
+                kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_swing_ankle, cfg.kd_swing_ankle
+        kp[3 * stance + _HIP], kd[3 * stance + _HIP] = cfg.kp_trunk, cfg.kd_trunk
+        swing = 1 - stance
+        kp[3 * swing + _HIP], kd[3 * swing + _HIP] = cfg.kp_swing_hip, cfg.kd_swing_hip
+        return kp, kd
 
 
 def _or_minus_one(code: int | None) -> int:

@@ -221,7 +221,22 @@ class ReferenceTrajectories:
         object.__setattr__(self, "_widths", np.diff(np.asarray(self.boundaries_pct)) / 100.0)
         powers = np.arange(POLY_DEGREE + 1, dtype=np.float64)
         # Derivative coefficients, precomputed for the control loop.
-        object.__setattr__(self, "_dcoef", self.coefficients[:, :, 1:] * powers[1:])
+        dcoef = self.coefficients[:, :, 1:] * powers[1:]
+        object.__setattr__(self, "_dcoef", dcoef)
+        # Plain-float copies, highest order first, rates already per cycle fraction: the
+        # control loop's Horner evaluation in Python floats beats numpy at this size.
+        widths = np.diff(np.asarray(self.boundaries_pct, dtype=np.float64)) / 100.0
+        py = tuple(
+            tuple(
+                (
+                    tuple(float(v) for v in self.coefficients[j, k, ::-1]),
+                    tuple(float(v) / widths[k] for v in dcoef[j, k, ::-1]),
+                )
+                for j in range(3)
+            )
+            for k in range(n_sub)
+        )
+        object.__setattr__(self, "_py", py)
 
     @property
     def sub_phase_widths(self) -> np.ndarray:
@@ -248,6 +263,22 @@ class ReferenceTrajectories:
         for k in (3, 2, 1, 0):
             rate = rate * s + d[:, k]
         return value, rate / self._widths[sub_phase]  # type: ignore[attr-defined]
+
+    def evaluate_floats(self, sub_phase: int, s: float) -> tuple[float, ...]:
+        """:meth:`evaluate` as six plain floats: hip, knee, ankle angle [rad], then their
+        rates [rad per cycle fraction]. Same numbers, made for the control loop."""
+        out = []
+        rates = []
+        for coef, dcoef in self._py[sub_phase]:  # type: ignore[attr-defined]
+            v = 0.0
+            for c in coef:
+                v = v * s + c
+            r = 0.0
+            for c in dcoef:
+                r = r * s + c
+            out.append(v)
+            rates.append(r)
+        return (out[0], out[1], out[2], rates[0], rates[1], rates[2])
 
     def evaluate_cycle(self, cycle_fraction: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Vectorised :meth:`evaluate` over cycle fractions in [0, 1].

@@ -107,6 +107,7 @@ _ALWAYS_NOTED: Final = (_RELEASED, _DEFERRED)
 _FREE: Final = 0
 _HOLD_TSW: Final = 1  # at the end of TSw, waiting for its heel strike
 _HOLD_PRIORITY: Final = 2  # at the end of stance, waiting for the other leg to leave swing
+_HOLD_RULE: Final = 3  # at the end of TSt, waiting for the other leg's heel strike
 
 
 @dataclass(frozen=True)
@@ -123,12 +124,18 @@ class SchedulerConfig:
         variant: The CA state set (:data:`~ca_biped.ca.EIGHT_STATE` by default).
         hold_swing_until_heel_strike: Keep a leg in TSw at ``c = 1`` until its heel strike
             instead of wrapping to IC by the clock.
+        hold_stance_for_contralateral_strike: Let a leg enter ``contralateral(IC)`` (PSw)
+            only through the rule at the other leg's heel strike: a leg whose clock reaches
+            the end of TSt while the other leg is still in swing waits there (no record;
+            it is the CA's own relation, not a violation). This keeps pre-swing from
+            starting before the other foot is down.
     """
 
     period_s: float = 1.1
     boundaries_pct: tuple[float, ...] = PERRY_BOUNDARIES_PCT
     variant: GaitVariant = EIGHT_STATE
     hold_swing_until_heel_strike: bool = True
+    hold_stance_for_contralateral_strike: bool = False
 
     def __post_init__(self) -> None:
         p = self.period_s
@@ -150,6 +157,11 @@ class SchedulerConfig:
                 f"{swing_start!r} in {self.boundaries_pct!r}"
             )
         variant.resolve_toe_off_pct(self.boundaries_pct)
+        if not isinstance(self.hold_stance_for_contralateral_strike, bool):
+            raise ConfigError(
+                f"hold_stance_for_contralateral_strike must be a bool, got "
+                f"{self.hold_stance_for_contralateral_strike!r}"
+            )
         if not isinstance(self.hold_swing_until_heel_strike, bool):
             raise ConfigError(
                 f"hold_swing_until_heel_strike must be a bool, got "
@@ -303,6 +315,7 @@ class PhaseScheduler:
         "_ends",
         "_first_swing",
         "_hold",
+        "_hold_stance",
         "_hold_swing",
         "_idx",
         "_labels",
@@ -370,6 +383,7 @@ class PhaseScheduler:
         self._toe_off = cfg.toe_off_fraction
         self._period = float(cfg.period_s)
         self._hold_swing = cfg.hold_swing_until_heel_strike
+        self._hold_stance = cfg.hold_stance_for_contralateral_strike
         self.reset(time_s, left_cycle_fraction)
 
     # ------------------------------------------------------------------ public API
@@ -634,6 +648,9 @@ class PhaseScheduler:
             self._enter(leg, 0, tc, "clock", None)
             self._anchor(leg, 0.0, tc)
             self._release_if_free(tc)
+            return
+        if self._hold_stance and i + 1 == self._rule_target and self._in_swing(1 - leg):
+            self._stop(leg, self._starts[i + 1], tc, _HOLD_RULE)
             return
         if i + 1 == self._first_swing and self._in_swing(1 - leg):
             self._hold_for_priority(leg, tc, "clock")

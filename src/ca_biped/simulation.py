@@ -152,6 +152,7 @@ class Simulation:
         self._force_cols = np.array(
             [[m.sensor_adr[s] + 1, m.sensor_adr[s] + 3] for s in sensor_ids]
         )  # (2 feet, [fx, fz]) columns into sensordata
+        self._fz_adr = (int(self._force_cols[0, 1]), int(self._force_cols[1, 1]))
         self._total_mass_kg = float(m.body_subtreemass[0])
         self._warning_counts = [0] * len(_DIVERGENCE_WARNINGS)
         self._joint_views()
@@ -277,6 +278,33 @@ class Simulation:
     def joint_velocities_view(self) -> np.ndarray:
         """Live read-only view of the six joint velocities [rad/s] (no copy)."""
         return self._qvel_view
+
+    @property
+    def contact_threshold_n(self) -> float:
+        """Vertical force above which a foot counts as in contact [N]."""
+        return self._threshold_n
+
+    def foot_normal_forces(self) -> tuple[float, float]:
+        """Vertical ground reaction on the left and right foot [N] (two scalars, no arrays)."""
+        sd = self._data.sensordata
+        return -float(sd[self._fz_adr[0]]), -float(sd[self._fz_adr[1]])
+
+    def base_pitch_rate_vx(self) -> tuple[float, float, float]:
+        """Trunk pitch [rad], pitch rate [rad/s] and forward velocity [m/s] as scalars."""
+        d = self._data
+        return (
+            float(d.qpos[self._base_q[2]]),
+            float(d.qvel[self._base_v[2]]),
+            float(d.qvel[self._base_v[0]]),
+        )
+
+    def com_x(self) -> float:
+        """Forward position of the whole-body centre of mass [m] (see the module note)."""
+        return float(self._data.subtree_com[0, 0])
+
+    def actuator_force(self, joint: int) -> float:
+        """Torque the motor of joint index ``joint`` applied in the last step [N*m]."""
+        return float(self._data.actuator_force[self._act_ids[joint]])
 
     def foot_x(self, leg: int) -> float:
         """Forward position of a foot's ankle (0 left, 1 right) [m], world frame."""

@@ -1,0 +1,115 @@
+"""The walking controller on the unpropped biped: it walks, and the CA stays consistent."""
+
+from __future__ import annotations
+
+import itertools
+
+import mujoco
+import numpy as np
+import pytest
+
+from ca_biped.ca import SubPhase, contralateral
+from ca_biped.controller import CAWalkingController
+from ca_biped.controller_config import load_controller_config
+from ca_biped.gait_events import detect_gait_events
+from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
+from ca_biped.recording import WalkRecord, record_walk
+from ca_biped.simulation import Simulation
+
+STRIDES = 100
+
+
+def _assert_not_propped(sim: Simulation) -> None:
+    m = sim.model
+    np.testing.assert_array_equal(m.opt.gravity, [0.0, 0.0, -9.81])
+    assert m.neq == 0  # no welds or other equality constraints
+    base_types = [int(m.jnt_type[j]) for j in range(3)]
+    assert base_types == [
+        mujoco.mjtJoint.mjJNT_SLIDE,
+        mujoco.mjtJoint.mjJNT_SLIDE,
+        mujoco.mjtJoint.mjJNT_HINGE,
+    ]
+    assert not np.any(m.jnt_limited[:3])  # the floating base is free
+    assert not np.any(sim.data.xfrc_applied) and not np.any(sim.data.qfrc_applied)
+
+
+@pytest.fixture(scope="module")
+def long_walk() -> tuple[Simulation, CAWalkingController, WalkRecord]:
+    """The default controller on flat ground for about STRIDES + 5 strides."""
+    sim = Simulation()
+    controller = CAWalkingController(load_controller_config())
+    duration = (STRIDES + 5) * controller.config.period_s * 1.1
+    record = record_walk(sim, controller, duration)
+    _assert_not_propped(sim)
+    return sim, controller, record
+
+
+def test_default_controller_walks_100_strides(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, _, rec = long_walk
+    assert not rec.fell, rec.reason
+    left = detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0], min_duration_s=EVENT_DEBOUNCE_S)
+    assert len(left.heel_strikes_s) - 1 >= STRIDES
+    # It walks forward, not in place: at least 0.5 m per stride on average.
+    assert rec.base[-1, 0] - rec.base[0, 0] > 0.5 * STRIDES
+
+
+def test_scheduler_sees_heel_strikes_on_alternating_legs(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, _, rec = long_walk
+    legs = [int(tr.leg) for tr in rec.transitions if tr.cause == "event" and tr.to_code & 7 == 0]
+    assert len(legs) > 2 * STRIDES
+    assert all(a != b for a, b in itertools.pairwise(legs))
+
+
+def test_force_heel_strikes_alternate_between_legs(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, _, rec = long_walk
+    events = [
+        detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg], min_duration_s=EVENT_DEBOUNCE_S)
+        for leg in (0, 1)
+    ]
+    times = np.concatenate([e.heel_strikes_s for e in events])
+    legs = np.concatenate([np.full(len(e.heel_strikes_s), i) for i, e in enumerate(events)])
+    order = legs[np.argsort(times)]
+    assert len(order) > 2 * STRIDES
+    assert np.all(np.diff(order) != 0), "two heel strikes of the same leg in a row"
+
+
+def test_ca_half_cycle_relation_holds_at_every_heel_strike(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, _, rec = long_walk
+    strikes = [
+        tr for tr in rec.transitions if tr.cause == "event" and tr.to_code & 7 == SubPhase.IC
+    ]
+    assert len(strikes) > 2 * STRIDES
+    for tr in strikes:
+        # Samples are taken after each tick's physics steps: the first one later than the
+        # strike holds the codes that tick produced.
+        k = int(np.searchsorted(rec.time_s, tr.time_s, side="right"))
+        own, other = rec.codes[k, int(tr.leg)], rec.codes[k, 1 - int(tr.leg)]
+        assert own == tr.to_code
+        # The contralateral rule (Tables 2-3): X in IC <-> the other leg in PSw.
+        assert other == contralateral(tr.to_code), (tr, own, other)
+
+
+def test_never_both_legs_in_swing(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, _, rec = long_walk
+    swing = (rec.codes & 7) >= SubPhase.ISw
+    assert not np.any(swing[:, 0] & swing[:, 1])
+
+
+def test_double_support_exists(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    """The CA's half-cycle offset gives double support: left LR alongside right PSw."""
+    _, _, rec = long_walk
+    in_contact = rec.foot_normal_n > 20.0
+    both = np.mean(in_contact[:, 0] & in_contact[:, 1])
+    assert both > 0.05
