@@ -113,3 +113,26 @@ def test_double_support_exists(
     in_contact = rec.foot_normal_n > 20.0
     both = np.mean(in_contact[:, 0] & in_contact[:, 1])
     assert both > 0.05
+
+
+def test_restarts_from_a_snapshot_are_bit_identical() -> None:
+    """Physics state + controller snapshot determine the future (what stability needs).
+
+    A restart recomputes MuJoCo's derived quantities for the restored state, while an
+    uninterrupted run reads them one physics step old, so a restart is compared with
+    another restart, not with the uninterrupted run.
+    """
+    sim = Simulation()
+    controller = CAWalkingController(load_controller_config())
+    record_walk(sim, controller, 3.0)
+    physics = sim.get_state()
+    memory = controller.snapshot()
+    record_walk(sim, controller, 1.0, reset=False)  # wander off, then come back twice
+    sim.set_state(physics)
+    controller.restore(memory)
+    first = record_walk(sim, controller, 2.0, reset=False)
+    sim.set_state(physics)
+    controller.restore(memory)
+    again = record_walk(sim, controller, 2.0, reset=False)
+    np.testing.assert_array_equal(first.joint_angles_rad, again.joint_angles_rad)
+    np.testing.assert_array_equal(first.base, again.base)

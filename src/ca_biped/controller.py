@@ -33,6 +33,7 @@ target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hi
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -133,6 +134,37 @@ class CAWalkingController:
                 ),
             )
         return ControllerTelemetry(self._target.copy(), self._error.copy(), legs)
+
+    # ------------------------------------------------------------------ snapshots
+    def snapshot(self) -> dict[str, Any]:
+        """Everything the controller remembers between ticks (a deep copy).
+
+        With :meth:`ca_biped.simulation.Simulation.get_state` this makes a rollout
+        restartable from any tick, which the stability analysis needs.
+        """
+        return copy.deepcopy(
+            {
+                "scheduler": self._scheduler.snapshot(),
+                "tick": self._tick,
+                "prev_contact": self._prev_contact,
+                "stance_leg": self._stance_leg,
+                "target": self._target,
+                "error": self._error,
+            }
+        )
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Return to a :meth:`snapshot` (the snapshot itself is not consumed)."""
+        state = copy.deepcopy(snapshot)
+        self._scheduler.restore(state["scheduler"])
+        self._tick = state["tick"]
+        self._prev_contact = state["prev_contact"]
+        self._stance_leg = state["stance_leg"]
+        self._target = state["target"]
+        self._error = state["error"]
+        # The PD gains live in the model, not in the physics state: rewrite them at the
+        # next update.
+        self._gain_key = None
 
     # ------------------------------------------------------------------ reset
     def reset(self, sim: Simulation, rng: np.random.Generator) -> None:

@@ -103,6 +103,26 @@ _RELEASED: Final = "released after priority hold"
 _DEFERRED: Final = "toe-off deferred by priority rule"
 _ALWAYS_NOTED: Final = (_RELEASED, _DEFERRED)
 
+# Slots that change while the scheduler runs (see PhaseScheduler.snapshot).
+_MUTABLE_SLOTS: Final = (
+    "_c0",
+    "_t0",
+    "_div",
+    "_lim",
+    "_hold",
+    "_idx",
+    "_code",
+    "_prev",
+    "_pred",
+    "_transitions",
+    "_violations",
+    "_n_transitions",
+    "_n_mismatches",
+    "_n_violations",
+    "_time",
+    "_tick",
+)
+
 # Hold states of a leg's clock.
 _FREE: Final = 0
 _HOLD_TSW: Final = 1  # at the end of TSw, waiting for its heel strike
@@ -417,6 +437,23 @@ class PhaseScheduler:
     def violation_count(self) -> int:
         """Violations recorded since the last reset."""
         return self._n_violations
+
+    def snapshot(self) -> dict[str, object]:
+        """The scheduler's mutable state (clocks, codes, holds, records, counters), copied.
+
+        The configuration and the tables derived from it are immutable and not included.
+        """
+        out: dict[str, object] = {}
+        for name in _MUTABLE_SLOTS:
+            value = getattr(self, name)
+            out[name] = list(value) if isinstance(value, list) else value
+        return out
+
+    def restore(self, snapshot: dict[str, object]) -> None:
+        """Return to a :meth:`snapshot` taken from a scheduler with the same config."""
+        for name in _MUTABLE_SLOTS:
+            value = snapshot[name]
+            setattr(self, name, list(value) if isinstance(value, list) else value)
 
     def pop_transitions(self) -> list[Transition]:
         """Return and forget the transitions recorded since the last call."""
