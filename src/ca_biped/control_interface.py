@@ -25,7 +25,7 @@ class LegPhase(NamedTuple):
 
     code: int  # 4-bit state code 0..15 (high bit = leg)
     sub_phase: str  # Perry sub-phase name, e.g. "MSt"
-    predicted_code: int  # the CA's predicted next code for this leg
+    predicted_code: int | None  # the CA's predicted next code (None: no valid prediction)
     phase_fraction: float  # progress through the current sub-phase [0, 1]
     cycle_fraction: float  # progress through the leg's gait cycle [0, 1]
 

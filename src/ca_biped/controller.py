@@ -121,14 +121,14 @@ class CAWalkingController:
                 LegPhase(
                     tick.left_code,
                     tick.left_sub_phase,
-                    _or_minus_one(tick.left_predicted_code),
+                    tick.left_predicted_code,
                     tick.left_phase_fraction,
                     tick.left_cycle_fraction,
                 ),
                 LegPhase(
                     tick.right_code,
                     tick.right_sub_phase,
-                    _or_minus_one(tick.right_predicted_code),
+                    tick.right_predicted_code,
                     tick.right_phase_fraction,
                     tick.right_cycle_fraction,
                 ),
@@ -322,7 +322,3 @@ class CAWalkingController:
         swing = 1 - stance
         kp[3 * swing + _HIP], kd[3 * swing + _HIP] = cfg.kp_swing_hip, cfg.kd_swing_hip
         return kp, kd
-
-
-def _or_minus_one(code: int | None) -> int:
-    return -1 if code is None else code
