@@ -11,6 +11,8 @@ import pytest
 
 from ca_biped.control_interface import ControllerTelemetry, GaitController, PoseHoldController
 from ca_biped.exceptions import ConfigError
+from ca_biped.gait_events import detect_gait_events
+from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
 from ca_biped.rollout import (
     HEEL_STRIKE_DEBOUNCE_S,
     TERMINATIONS,
@@ -162,23 +164,35 @@ def test_make_controller_returns_a_gait_controller() -> None:
 
 def test_heel_strike_detector_counts_touch_downs_after_real_lift_offs() -> None:
     det = HeelStrikeDetector(debounce_s=0.05, in_contact=True)
-    # (time, contact): lift at 0.10, touch at 0.30 (strike), bounce 0.31-0.33 (ignored),
-    # lift at 0.60, touch at 0.649 (too short: ignored), lift 0.70, touch 0.80 (strike).
+    # (time, contact): lift at 0.10, touch at 0.30 (strike, confirmed at 0.35), bounce
+    # 0.36-0.38 (ignored), lift at 0.60, touch at 0.649 (flight too short: ignored), lift
+    # 0.70, touch 0.80 (strike, confirmed at 0.85).
     trace = [
         (0.00, True),
         (0.10, False),
         (0.30, True),
-        (0.31, False),
-        (0.33, True),
+        (0.35, True),
+        (0.36, False),
+        (0.38, True),
         (0.60, False),
         (0.649, True),
         (0.70, False),
         (0.80, True),
+        (0.85, True),
         (0.90, True),
     ]
-    strikes = [t for t, c in trace if det.update(t, c)]
-    assert strikes == [0.30, 0.80]
+    confirmed = [t for t, c in trace if det.update(t, c)]
+    assert confirmed == [0.35, 0.85]
     assert det.strike_times == [0.30, 0.80]
+
+
+def test_heel_strike_detector_ignores_heel_rebounds() -> None:
+    """A rigid heel can bounce: a short contact, then a long flight, then the real landing."""
+    det = HeelStrikeDetector(debounce_s=0.08, in_contact=True)
+    trace = [(0.0, True), (0.5, False), (1.0, True), (1.03, False), (1.2, True), (1.3, True)]
+    for t, c in trace:
+        det.update(t, c)
+    assert det.strike_times == [1.2]  # the short touch at 1.0 was a rebound or a scuff
 
 
 def test_heel_strike_detector_does_not_count_the_initial_contact() -> None:
@@ -186,7 +200,9 @@ def test_heel_strike_detector_does_not_count_the_initial_contact() -> None:
     # Starting in the air, the first touch-down has no known lift-off: not a strike.
     assert not det.update(0.0, True)
     assert not det.update(0.2, False)
-    assert det.update(0.2 + HEEL_STRIKE_DEBOUNCE_S, True)
+    assert not det.update(0.2 + HEEL_STRIKE_DEBOUNCE_S, True)
+    assert det.update(0.2 + 2 * HEEL_STRIKE_DEBOUNCE_S, True)
+    assert det.strike_times == [0.2 + HEEL_STRIKE_DEBOUNCE_S]
 
 
 def test_heel_strike_detector_rejects_bad_debounce() -> None:
@@ -293,19 +309,18 @@ def test_duration_is_reached_exactly_when_not_a_multiple_of_the_period() -> None
 
 
 def _independent_strikes(rec: Recorder) -> tuple[list[float], list[float]]:
-    """Left heel strikes from the recorded contact trace, by the documented rule."""
-    times, xs = [], []
-    lift_off = None
-    prev = rec.left_contact[0]
-    for step, contact, x in zip(rec.steps[1:], rec.left_contact[1:], rec.base_x[1:], strict=True):
-        t = step * DT
-        if contact and not prev and lift_off is not None and t - lift_off >= 0.05 - 1e-12:
-            times.append(t)
-            xs.append(x)
-        if not contact and prev:
-            lift_off = t
-        prev = contact
-    return times, xs
+    """Left heel strikes from the recorded contact trace, by the offline event detector
+    (episode merging in ca_biped.gait_events), not by the rollout's incremental one."""
+    t = np.array(rec.steps) * DT
+    contact = np.array(rec.left_contact, dtype=float)
+    events = detect_gait_events(t, contact, threshold_n=0.5, min_duration_s=EVENT_DEBOUNCE_S)
+    # A strike needs a lift-off before it; the foot's first landing after the start (or
+    # the start in stance) is not one.
+    first_lift = events.toe_offs_s[0]
+    # The rollout dates a strike at the first sample in contact (no interpolation) and
+    # remembers x there.
+    idx = [int(np.searchsorted(t, v)) for v in events.heel_strikes_s if v > first_lift]
+    return [float(t[i]) for i in idx], [float(rec.base_x[i]) for i in idx]
 
 
 def test_strides_speed_and_cadence_of_a_walking_rollout() -> None:

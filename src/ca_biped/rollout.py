@@ -39,6 +39,7 @@ from ca_biped.control_interface import GaitController
 from ca_biped.controller import CAWalkingController
 from ca_biped.controller_config import load_controller_config
 from ca_biped.exceptions import ConfigError, SimulationDivergedError
+from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
 from ca_biped.mcap_log import RolloutLogWriter
 from ca_biped.model import default_model_path, model_sha256
 from ca_biped.reference import SPEED_CLASSES
@@ -66,7 +67,7 @@ FALL_PITCH_RAD: Final = 1.0
 #: ... or a geom other than a foot's touching the floor.
 #: A heel strike counts only after the foot was off the ground this long [s] (contact chatter
 #: and small bounces after touch-down are not new steps).
-HEEL_STRIKE_DEBOUNCE_S: Final = 0.05
+HEEL_STRIKE_DEBOUNCE_S: Final = EVENT_DEBOUNCE_S  # same as the offline gait metrics [s]
 
 # Contacts of non-foot geoms are only searched when the walker is already low or leaning:
 # with the hips >= 0.8 m above the floor and |pitch| <= 0.5 rad the trunk capsule and the
@@ -214,35 +215,61 @@ class RolloutResult(NamedTuple):
 
 
 class HeelStrikeDetector:
-    """Heel strikes of one foot from its contact flag.
+    """Heel strikes of one foot from its contact flag, incrementally.
 
-    A strike is a rising edge of the flag after the foot was off the ground for at least
-    ``debounce_s``; shorter lift-offs (bounces, contact chatter) are ignored, and the strike
-    is dated at the touch-down itself (no delay).
+    Contact and flight episodes shorter than ``debounce_s`` do not count: a strike is the
+    start of a contact that lasts at least ``debounce_s`` and follows a flight of at least
+    ``debounce_s`` since the last sustained contact. So contact chatter, a toe scuff in late
+    swing and the rebound of a rigid heel never make extra steps. This is the episode rule
+    of :func:`ca_biped.gait_events.detect_gait_events`, applied online: a strike is confirmed
+    ``debounce_s`` after its touch-down and dated at the touch-down.
 
     Args:
-        debounce_s: Minimum time off the ground before a touch-down counts [s].
-        in_contact: Initial contact state (a foot that starts on the ground has not struck).
+        debounce_s: Minimum duration of a contact or flight episode that counts [s].
+        in_contact: Initial contact state. The first landing of a foot that starts in the
+            air has no lift-off before it and is not a strike.
     """
 
     def __init__(self, debounce_s: float = HEEL_STRIKE_DEBOUNCE_S, in_contact: bool = True):
         if not (math.isfinite(debounce_s) and debounce_s >= 0):
             raise ValueError(f"debounce_s must be finite and >= 0 [s], got {debounce_s!r}")
-        self._debounce = float(debounce_s)
+        self._debounce = float(debounce_s) - 1e-12
         self._in_contact = bool(in_contact)
-        self._lift_off: float | None = None
+        self._touch = -math.inf if in_contact else math.inf  # start of the current contact
+        self._lift_off: float | None = None  # end of the last sustained contact
+        self._counted = False  # a strike was confirmed since that lift-off
+        self._candidate: tuple[float, float] | None = None  # (touch time, x) to confirm
         self.strike_times: list[float] = []
+        self.strike_x: list[float] = []
 
-    def update(self, time_s: float, in_contact: bool) -> bool:
-        """Feed one sample; returns True when it is a heel strike."""
-        if in_contact == self._in_contact:
-            return False
-        self._in_contact = in_contact
-        if not in_contact:
-            self._lift_off = time_s
-            return False
-        if self._lift_off is not None and time_s - self._lift_off >= self._debounce - 1e-12:
-            self.strike_times.append(time_s)
+    def update(self, time_s: float, in_contact: bool, x_m: float = math.nan) -> bool:
+        """Feed one sample (and the forward position to remember at strikes [m]); returns
+        True when a strike is confirmed (it is dated at its touch-down)."""
+        if in_contact != self._in_contact:
+            self._in_contact = in_contact
+            if in_contact:
+                self._touch = time_s
+                if (
+                    self._lift_off is not None
+                    and not self._counted
+                    and time_s - self._lift_off >= self._debounce
+                ):
+                    self._candidate = (time_s, x_m)
+            else:
+                if time_s - self._touch >= self._debounce:
+                    self._lift_off = time_s
+                    self._counted = False
+                self._candidate = None
+        if (
+            in_contact
+            and self._candidate is not None
+            and time_s - self._candidate[0] >= self._debounce
+        ):
+            t, x = self._candidate
+            self._candidate = None
+            self._counted = True
+            self.strike_times.append(t)
+            self.strike_x.append(x)
             return True
         return False
 
@@ -483,7 +510,6 @@ def _loop(
     qpos = d.qpos
     ix = fall_check.x_index  # qpos index of the base's forward position
     x_start = float(qpos[ix])
-    left_strike_x: list[float] = []
     termination, reason = "completed", f"ran the full {options.duration_s:g} s"
     tick = 0
     while True:
@@ -515,8 +541,7 @@ def _loop(
             break
         tick += 1
         t = sim.step_count * dt
-        if left.update(t, -float(sd[left_fz]) > threshold):
-            left_strike_x.append(float(qpos[ix]))
+        left.update(t, -float(sd[left_fz]) > threshold, float(qpos[ix]))
         if progress is not None and tick % progress_every == 0:
             progress((sim.step_count - start_step) * dt, options.duration_s)
     duration = (sim.step_count - start_step) * dt
@@ -529,7 +554,7 @@ def _loop(
     strides = max(0, len(strikes) - 1)
     if strides >= 1:
         window = strikes[-1] - strikes[0]
-        speed = (left_strike_x[-1] - left_strike_x[0]) / window
+        speed = (left.strike_x[-1] - left.strike_x[0]) / window
         cadence = 2 * strides / window * 60.0
     else:
         speed = distance / duration if duration > 0 else 0.0
