@@ -517,16 +517,23 @@ class Simulation:
 
     def _reset_warnings(self) -> None:
         w = self._data.warning
-        self._warning_counts = [int(w[int(code)].number) for code, _ in _DIVERGENCE_WARNINGS]
+        # Views of MjData's warning counters, fetched once: reading .number is then cheap.
+        self._warning_stats = [w[int(code)] for code, _ in _DIVERGENCE_WARNINGS]
+        self._warning_counts = [int(stat.number) for stat in self._warning_stats]
+        self._warning_total = sum(self._warning_counts)
 
     def _check_divergence(self) -> None:
-        d = self._data
-        w = d.warning
-        for i, (code, cause) in enumerate(_DIVERGENCE_WARNINGS):
-            if w[int(code)].number != self._warning_counts[i]:
-                self._reset_warnings()
-                # MuJoCo has reset the data by now; the step count still says when it was.
-                t = self._step_count * self.timestep_s
-                raise SimulationDivergedError(t, f"MuJoCo warning: {cause}")
-        if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
-            raise SimulationDivergedError(float(d.time), "non-finite qpos or qvel")
+        stats = self._warning_stats
+        # mj_step checks qpos, qvel and qacc for NaN, inf and huge values every step, counts
+        # a warning and resets the data; NaN controls are counted too. A moved counter is
+        # therefore the complete test, and far cheaper than scanning the state here.
+        if (
+            stats[0].number + stats[1].number + stats[2].number + stats[3].number
+            != self._warning_total
+        ):
+            for i, (_, cause) in enumerate(_DIVERGENCE_WARNINGS):
+                if stats[i].number != self._warning_counts[i]:
+                    self._reset_warnings()
+                    # The data may have been reset; the step count still says when.
+                    t = self._step_count * self.timestep_s
+                    raise SimulationDivergedError(t, f"MuJoCo warning: {cause}")
