@@ -45,12 +45,13 @@ from typing import Any, Final
 import mujoco
 import numpy as np
 import orjson
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType
 
 from ca_biped import __version__
 from ca_biped import constants as C
 from ca_biped import foxglove_schemas as S
 from ca_biped.control_interface import ControllerTelemetry, LegPhase
+from ca_biped.mcap_fast import FastMessageWriter
 from ca_biped.simulation import Simulation
 
 __all__ = [
@@ -277,7 +278,7 @@ class RolloutLogWriter:
             self._active.unlink()
         # Exclusive create: two rollouts never write into the same file.
         self._file = open(self._active, "xb")  # noqa: SIM115 (closed in finish/abort)
-        self._writer = Writer(
+        self._writer = FastMessageWriter(
             self._file,
             chunk_size=chunk_size_bytes,
             compression=CompressionType.ZSTD,
