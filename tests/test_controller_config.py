@@ -64,3 +64,12 @@ def test_shipped_default_loads() -> None:
     cfg = load_controller_config()
     assert isinstance(cfg, ControllerConfig)
     assert cfg.speed_class == "Free"
+
+
+def test_pushoff_gains_default_to_stance_gains() -> None:
+    cfg = ControllerConfig(kp_stance_ankle=321.0, kd_stance_ankle=12.0)
+    assert cfg.pushoff_ankle_gains == (321.0, 12.0)
+    cfg = cfg.replace(kp_pushoff_ankle=500.0, kd_pushoff_ankle=30.0)
+    assert cfg.pushoff_ankle_gains == (500.0, 30.0)
+    with pytest.raises(ValueError, match="kp_pushoff_ankle"):
+        ControllerConfig(kp_pushoff_ankle=-1.0)

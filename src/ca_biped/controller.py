@@ -74,7 +74,7 @@ class CAWalkingController:
         self._pelvis_tilt = self._ref.pelvis_tilt_rad
         self._target = np.zeros(6)
         self._error = np.zeros(6)
-        self._gain_key: tuple[int, bool, bool] | None = None
+        self._gain_key: tuple[int, int, int] | None = None
         self._kp_list = [0.0] * 6
         self._kd_list = [0.0] * 6
         self._prev_contact = [True, True]
@@ -290,7 +290,7 @@ class CAWalkingController:
 
         # Gains change only when a leg changes between stance and swing or the stance leg
         # swaps; rewrite the model's bias parameters only then.
-        key = (stance, left_sub <= _PSW, right_sub <= _PSW)
+        key = (stance, _gain_class(left_sub), _gain_class(right_sub))
         if key != self._gain_key:
             self._gain_key = key
             kp, kd = self._gains_for(stance, subs)
@@ -314,7 +314,10 @@ class CAWalkingController:
             i = 3 * leg
             if subs[leg] <= _PSW:
                 kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
-                kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_stance_ankle, cfg.kd_stance_ankle
+                if subs[leg] >= _TST:
+                    kp[i + _ANKLE], kd[i + _ANKLE] = cfg.pushoff_ankle_gains
+                else:
+                    kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_stance_ankle, cfg.kd_stance_ankle
             else:
                 kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_swing_knee, cfg.kd_swing_knee
                 kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_swing_ankle, cfg.kd_swing_ankle
@@ -322,3 +325,10 @@ class CAWalkingController:
         swing = 1 - stance
         kp[3 * swing + _HIP], kd[3 * swing + _HIP] = cfg.kp_swing_hip, cfg.kd_swing_hip
         return kp, kd
+
+
+def _gain_class(sub_phase: int) -> int:
+    """0: IC..MSt, 1: TSt and PSw (push-off ankle), 2: swing."""
+    if sub_phase < _TST:
+        return 0
+    return 1 if sub_phase <= _PSW else 2

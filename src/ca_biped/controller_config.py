@@ -27,6 +27,8 @@ __all__ = [
 
 DEFAULT_CONFIG_FILE = "controller_default.json"
 
+# Fields that may be None (meaning: use the related field's value).
+_OPTIONAL = ("kp_pushoff_ankle", "kd_pushoff_ankle")
 # Fields that must be > 0, and fields that must be >= 0; all other floats just finite.
 _POSITIVE = ("period_s", "target_speed_mps")
 _NON_NEGATIVE = (
@@ -36,6 +38,8 @@ _NON_NEGATIVE = (
     "kd_stance_knee",
     "kp_stance_ankle",
     "kd_stance_ankle",
+    "kp_pushoff_ankle",
+    "kd_pushoff_ankle",
     "kp_swing_hip",
     "kd_swing_hip",
     "kp_swing_knee",
@@ -68,6 +72,8 @@ class ControllerConfig:
             (pre-swing and swing) [rad]; positive moves that thigh forward.
         kp_trunk, kd_trunk: Trunk pitch regulation through the stance hip.
         kp_stance_knee, kd_stance_knee, kp_stance_ankle, kd_stance_ankle: Stance joints.
+        kp_pushoff_ankle, kd_pushoff_ankle: Ankle gains in TSt and PSw, where the ankle
+            lifts the heel and pushes off; None = the stance ankle gains.
         kp_swing_hip, kd_swing_hip, kp_swing_knee, kd_swing_knee, kp_swing_ankle,
             kd_swing_ankle: Swing joints (the swing-hip gains also serve the pre-swing hip).
         c_d: Foot-placement gain on the COM's horizontal offset from the stance ankle
@@ -97,6 +103,8 @@ class ControllerConfig:
     kd_stance_knee: float = 50.0
     kp_stance_ankle: float = 400.0
     kd_stance_ankle: float = 30.0
+    kp_pushoff_ankle: float | None = None
+    kd_pushoff_ankle: float | None = None
     kp_swing_hip: float = 400.0
     kd_swing_hip: float = 40.0
     kp_swing_knee: float = 300.0
@@ -124,6 +132,8 @@ class ControllerConfig:
         for f in dataclasses.fields(self):
             if f.name in ("speed_class", "control_period_steps", "initial_speed_mps"):
                 continue
+            if f.name in _OPTIONAL and getattr(self, f.name) is None:
+                continue
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"{f.name} must be a finite number, got {v!r}")
@@ -146,6 +156,13 @@ class ControllerConfig:
             )
         if self.period_s > 5.0:
             raise ConfigError(f"period_s must be <= 5 s, got {self.period_s!r}")
+
+    @property
+    def pushoff_ankle_gains(self) -> tuple[float, float]:
+        """(kp, kd) of the ankle in TSt and PSw."""
+        kp = self.kp_stance_ankle if self.kp_pushoff_ankle is None else self.kp_pushoff_ankle
+        kd = self.kd_stance_ankle if self.kd_pushoff_ankle is None else self.kd_pushoff_ankle
+        return kp, kd
 
     @property
     def initial_speed(self) -> float:

@@ -10,10 +10,12 @@ Objective (minimised), for a rollout of ``duration_s`` on flat ground:
 
 * if the walker falls at time T: ``1000 + 100 * (duration_s - T) / duration_s`` (any fall is
   worse than any walk; a later fall is better than an earlier one);
-* otherwise: the mean over hip, knee and ankle of the RMS deviation [deg] between the joint
-  angles and the reference of the CA's current sub-phase, plus ``speed_weight`` times the
-  deviation of the mean speed from the target [m/s], plus a penalty per scheduler
-  mismatch or priority violation per stride.
+* otherwise :func:`human_deviation_cost`: for hip, knee and ankle (the ankle weighted 1.5),
+  RMSE/3 [deg] + 10 (1 - Pearson r) of the mean normalised cycle against the human mean,
+  plus ``speed_weight`` times the speed error [m/s], plus penalties on stance share,
+  double support and cadence away from human values; plus 5 per CA mismatch or priority
+  violation per stride; plus, with ``robustness``, 200 for each fall of two short walks
+  started 20 % slower and 20 % faster (issue 4's recovery target).
 """
 
 from __future__ import annotations
@@ -32,7 +34,14 @@ from ca_biped.gait_metrics import GaitMetrics, compute_gait_metrics
 from ca_biped.recording import record_walk
 from ca_biped.simulation import Simulation
 
-__all__ = ["TUNED_BOUNDS", "WalkScore", "evaluate_walk", "tune_controller"]
+__all__ = [
+    "TUNED_BOUNDS",
+    "WalkScore",
+    "bounds_around",
+    "evaluate_walk",
+    "human_deviation_cost",
+    "tune_controller",
+]
 
 # Parameter -> (low, high) search range.
 TUNED_BOUNDS: dict[str, tuple[float, float]] = {
@@ -46,6 +55,8 @@ TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     "kd_stance_knee": (10.0, 100.0),
     "kp_stance_ankle": (50.0, 600.0),
     "kd_stance_ankle": (5.0, 50.0),
+    "kp_pushoff_ankle": (50.0, 900.0),
+    "kd_pushoff_ankle": (5.0, 60.0),
     "kp_swing_hip": (100.0, 900.0),
     "kd_swing_hip": (10.0, 80.0),
     "kp_swing_knee": (50.0, 500.0),
@@ -75,9 +86,17 @@ class WalkScore(NamedTuple):
 
 
 def evaluate_walk(
-    config: ControllerConfig, duration_s: float = 20.0, speed_weight: float = 10.0
+    config: ControllerConfig,
+    duration_s: float = 20.0,
+    speed_weight: float = 10.0,
+    *,
+    robustness: bool = False,
 ) -> WalkScore:
-    """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc)."""
+    """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc).
+
+    With ``robustness``, two more short walks start with the initial speed off by
+    :data:`ROBUSTNESS_FACTORS`; each fall among them adds :data:`ROBUSTNESS_FALL_COST`.
+    """
     sim = Simulation()
     ctl = CAWalkingController(config)
     rec = record_walk(sim, ctl, duration_s)
@@ -105,6 +124,12 @@ def evaluate_walk(
         cost = human_deviation_cost(metrics, config.target_speed_mps, speed_weight)
         expected = duration_s / config.period_s
         cost += 5.0 * (sched.mismatch_count + sched.violation_count) / max(expected, 1.0)
+        if robustness:
+            for factor in ROBUSTNESS_FACTORS:
+                start = config.replace(initial_speed_mps=factor * config.target_speed_mps)
+                trial = record_walk(Simulation(), CAWalkingController(start), ROBUSTNESS_DURATION_S)
+                if trial.fell:
+                    cost += ROBUSTNESS_FALL_COST
     return WalkScore(
         cost,
         rec.fell,
@@ -117,6 +142,13 @@ def evaluate_walk(
         metrics,
     )
 
+
+# The ankle is the hardest joint to make human-like (push-off); it weighs more.
+_JOINT_WEIGHTS = {"hip": 1.0, "knee": 1.0, "ankle": 1.5}
+# Robustness runs: initial speed errors of +-20 % (issue 4) must not make it fall.
+ROBUSTNESS_FACTORS = (0.8, 1.2)
+ROBUSTNESS_DURATION_S = 15.0
+ROBUSTNESS_FALL_COST = 200.0
 
 # Targets of issue 4 the cost pulls towards (human values).
 _STANCE_SHARE = 0.60
@@ -134,8 +166,9 @@ def human_deviation_cost(
     double support and cadence.
     """
     cost = 0.0
-    for comparison in metrics.comparison.values():
-        cost += comparison.rmse_deg / 3.0 + 10.0 * (1.0 - comparison.pearson_r)
+    for joint, comparison in metrics.comparison.items():
+        weight = _JOINT_WEIGHTS[joint]
+        cost += weight * (comparison.rmse_deg / 3.0 + 10.0 * (1.0 - comparison.pearson_r))
     cost += speed_weight * abs(metrics.speed_mps - target_speed_mps)
     cost += 50.0 * abs(metrics.stance_share - _STANCE_SHARE)
     cost += 50.0 * abs(metrics.double_support_share - _DOUBLE_SUPPORT)
@@ -151,14 +184,41 @@ def _config_from_vector(base: ControllerConfig, names: tuple[str, ...], x: np.nd
     return dataclasses.replace(base, **changes)
 
 
+def bounds_around(
+    config: ControllerConfig, span: float = 0.3, names: tuple[str, ...] | None = None
+) -> dict[str, tuple[float, float]]:
+    """Search ranges centred on ``config``: +-``span`` of each :data:`TUNED_BOUNDS` range,
+    clipped to it (a local search from a walking config)."""
+    if not 0.0 < span <= 1.0:
+        raise ValueError(f"span must be in (0, 1], got {span!r}")
+    out = {}
+    for name in names or tuple(TUNED_BOUNDS):
+        lo, hi = TUNED_BOUNDS[name]
+        v = _start_value(config, name)
+        width = (hi - lo) * span
+        out[name] = (max(lo, v - width), min(hi, v + width))
+    return out
+
+
+def _start_value(config: ControllerConfig, name: str) -> float:
+    value = getattr(config, name)
+    if value is None and name in ("kp_pushoff_ankle", "kd_pushoff_ankle"):
+        return config.pushoff_ankle_gains[0 if name.startswith("kp") else 1]
+    return float(value)
+
+
 def _objective(
-    x: np.ndarray, base: ControllerConfig, names: tuple[str, ...], duration_s: float
+    x: np.ndarray,
+    base: ControllerConfig,
+    names: tuple[str, ...],
+    duration_s: float,
+    robustness: bool,
 ) -> float:
     try:
         cfg = _config_from_vector(base, names, x)
     except ValueError:
         return 2000.0
-    return evaluate_walk(cfg, duration_s).cost
+    return evaluate_walk(cfg, duration_s, robustness=robustness).cost
 
 
 def tune_controller(
@@ -170,6 +230,7 @@ def tune_controller(
     seed: int = 0,
     workers: int = 1,
     bounds: dict[str, tuple[float, float]] | None = None,
+    robustness: bool = True,
     callback: Callable[[int, float, ControllerConfig], None] | None = None,
 ) -> tuple[ControllerConfig, WalkScore]:
     """Search the parameters in ``bounds`` (default :data:`TUNED_BOUNDS`) from ``base``.
@@ -182,6 +243,7 @@ def tune_controller(
         seed: Seed of the search (the rollouts themselves are deterministic).
         workers: Parallel evaluation processes.
         bounds: Parameter ranges.
+        robustness: Score the +-20 % initial-speed walks too (see :func:`evaluate_walk`).
         callback: Called after each generation with (generation, best cost, best config).
 
     Returns:
@@ -193,7 +255,7 @@ def tune_controller(
     names = tuple(space)
     lo = np.array([space[n][0] for n in names])
     hi = np.array([space[n][1] for n in names])
-    x0 = np.clip(np.array([float(getattr(base, n)) for n in names]), lo, hi)
+    x0 = np.clip(np.array([_start_value(base, n) for n in names]), lo, hi)
     generation = [0]
 
     def report(intermediate_result: Any) -> None:
@@ -205,7 +267,7 @@ def tune_controller(
     result = differential_evolution(
         _objective,
         list(zip(lo, hi, strict=True)),
-        args=(base, names, duration_s),
+        args=(base, names, duration_s, robustness),
         x0=x0,
         maxiter=max_iterations,
         popsize=population,
@@ -218,7 +280,7 @@ def tune_controller(
         callback=report,
     )
     best = _config_from_vector(base, names, result.x)
-    score = evaluate_walk(best, duration_s)
+    score = evaluate_walk(best, duration_s, robustness=robustness)
     if not math.isfinite(score.cost):
         raise RuntimeError("tuning produced a non-finite cost")
     return best, score

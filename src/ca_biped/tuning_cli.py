@@ -1,0 +1,91 @@
+"""``ca-biped tune``: search the walking controller's parameters and write a config file.
+
+The search is :func:`ca_biped.tuning.tune_controller` (differential evolution, seeded,
+deterministic for a given seed, base config, bounds and worker count), local around a
+base config. The output file holds the config and the provenance needed to repeat the
+run: the base file's contents, the options and the final score.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ca_biped.controller_config import load_controller_config, save_controller_config
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--base", type=Path, default=None, help="starting config (default: the shipped one)"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="config file to write")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the search")
+    parser.add_argument("--generations", type=int, default=30, help="DE generations")
+    parser.add_argument(
+        "--population", type=int, default=4, help="DE population per tuned parameter"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=20.0, help="simulated time per evaluation [s]"
+    )
+    parser.add_argument(
+        "--span", type=float, default=0.3, help="search half-width, fraction of each range"
+    )
+    parser.add_argument("--workers", type=int, default=2, help="parallel evaluations")
+    parser.add_argument(
+        "--no-robustness", action="store_true", help="skip the +-20 %% initial-speed walks"
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite --out")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ca_biped.tuning import bounds_around, evaluate_walk, tune_controller
+
+    if args.out.exists() and not args.force:
+        print(f"error: {args.out} exists (use --force)", file=sys.stderr)
+        return 2
+    base = load_controller_config(args.base)
+    robust = not args.no_robustness
+    start = time.perf_counter()
+    base_score = evaluate_walk(base, args.duration, robustness=robust)
+    print(f"base cost {base_score.cost:.3f}", file=sys.stderr)
+
+    def progress(generation: int, cost: float, config: Any) -> None:
+        elapsed = time.perf_counter() - start
+        print(f"generation {generation}: best cost {cost:.3f} ({elapsed:.0f} s)", file=sys.stderr)
+
+    best, score = tune_controller(
+        base,
+        duration_s=args.duration,
+        max_iterations=args.generations,
+        population=args.population,
+        seed=args.seed,
+        workers=args.workers,
+        bounds=bounds_around(base, args.span),
+        robustness=robust,
+        callback=progress,
+    )
+    provenance = {
+        "tuning": {
+            "method": "scipy.optimize.differential_evolution",
+            "base_config": base.to_dict(),
+            "options": {
+                "seed": args.seed,
+                "generations": args.generations,
+                "population": args.population,
+                "duration_s": args.duration,
+                "span": args.span,
+                "workers": args.workers,
+                "robustness": robust,
+            },
+            "base_cost": base_score.cost,
+            "cost": score.cost,
+        }
+    }
+    save_controller_config(best, args.out, provenance)
+    print(f"cost {base_score.cost:.3f} -> {score.cost:.3f}; wrote {args.out}")
+    return 0
