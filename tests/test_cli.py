@@ -223,7 +223,16 @@ def test_progress_bar_draws_on_percent_changes() -> None:
 
 def test_subcommand_table() -> None:
     names = [c.name for c in SUBCOMMANDS]
-    assert names == ["rollout"]
+    assert names == [
+        "rollout",
+        "plot",
+        "report",
+        "classify",
+        "dataset",
+        "stability",
+        "tune",
+        "bench",
+    ]
     assert all(callable(c.add_arguments) and callable(c.run) for c in SUBCOMMANDS)
 
 

@@ -23,6 +23,11 @@ from types import FrameType
 from typing import Any, NamedTuple, TextIO
 
 from ca_biped import __version__
+from ca_biped import classify as _classify  # classify; heavy imports only when run
+from ca_biped import phase_dataset as _phase_dataset  # dataset; heavy imports only when run
+from ca_biped import report as _report  # plot and report; imports matplotlib only when run
+from ca_biped import stability_cli as _stability_cli  # stability
+from ca_biped import tuning_cli as _tuning_cli  # tune; scipy and the simulator only when run
 from ca_biped.exceptions import CaBipedError, ConfigError
 
 __all__ = ["SUBCOMMANDS", "Subcommand", "default_log_path", "main"]
@@ -258,13 +263,68 @@ def _run_rollout(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- main
 
+
 #: The subcommands, in ``--help`` order.
+def _bench_arguments(parser: argparse.ArgumentParser) -> None:
+    from ca_biped import bench
+
+    bench.add_arguments(parser)
+
+
+def _bench_run(args: argparse.Namespace) -> int:
+    from ca_biped import bench
+
+    return bench.run(args)
+
+
 SUBCOMMANDS: list[Subcommand] = [
     Subcommand(
         "rollout",
         "run one headless rollout and log it to MCAP",
         _add_rollout_arguments,
         _run_rollout,
+    ),
+    Subcommand(
+        "plot",
+        "draw the figures of one rollout log (no display needed)",
+        _report.add_plot_arguments,
+        _report.run_plot,
+    ),
+    Subcommand(
+        "report",
+        "figures of several rollout logs and one Markdown/HTML report page",
+        _report.add_report_arguments,
+        _report.run_report,
+    ),
+    Subcommand(
+        "classify",
+        "train and score the ELM sub-phase classifier and baselines against the CA on logs",
+        _classify.add_classify_arguments,
+        _classify.run_classify_command,
+    ),
+    Subcommand(
+        "dataset",
+        "run a varied set of training rollouts (slopes, pushes) in parallel processes",
+        _phase_dataset.add_dataset_arguments,
+        _phase_dataset.run_dataset_command,
+    ),
+    Subcommand(
+        "stability",
+        _stability_cli.HELP,
+        _stability_cli.add_arguments,
+        _stability_cli.run,
+    ),
+    Subcommand(
+        "tune",
+        "search the walking controller's parameters (differential evolution), write a config",
+        _tuning_cli.add_arguments,
+        _tuning_cli.run,
+    ),
+    Subcommand(
+        "bench",
+        "measure every performance figure as a ratio to bare mj_step, in one run",
+        _bench_arguments,
+        _bench_run,
     ),
 ]
 

@@ -48,7 +48,7 @@ from ca_biped.simulation import Simulation
 __all__ = ["CAWalkingController"]
 
 _HIP, _KNEE, _ANKLE = 0, 1, 2
-_PSW, _ISW, _TST = 4, 5, 3
+_LR, _TST, _PSW, _ISW = 1, 3, 4, 5
 
 
 class CAWalkingController:
@@ -78,6 +78,7 @@ class CAWalkingController:
         self._kp_list = [0.0] * 6
         self._kd_list = [0.0] * 6
         self._prev_contact = [True, True]
+        self._unloaded_ticks = [0, 0]
         self._stance_leg = 0
         self._tick: SchedulerTick | None = None
         self._legs: tuple[LegPhase, LegPhase] | None = None
@@ -147,6 +148,7 @@ class CAWalkingController:
                 "scheduler": self._scheduler.snapshot(),
                 "tick": self._tick,
                 "prev_contact": self._prev_contact,
+                "unloaded_ticks": self._unloaded_ticks,
                 "stance_leg": self._stance_leg,
                 "target": self._target,
                 "error": self._error,
@@ -159,6 +161,7 @@ class CAWalkingController:
         self._scheduler.restore(state["scheduler"])
         self._tick = state["tick"]
         self._prev_contact = state["prev_contact"]
+        self._unloaded_ticks = state["unloaded_ticks"]
         self._stance_leg = state["stance_leg"]
         self._target = state["target"]
         self._error = state["error"]
@@ -193,6 +196,7 @@ class CAWalkingController:
             base_velocity=(cfg.initial_speed, 0.0, 0.0),
         )
         self._prev_contact = [True, True]
+        self._unloaded_ticks = [0, 0]
         self._stance_leg = 0
         self._tick = tick
         self._gain_key = None
@@ -216,8 +220,12 @@ class CAWalkingController:
         right_now = right_fz > threshold
         hs_l = left_now and not prev_contact[0] and prev_tick.left_cycle_fraction >= min_cycle
         hs_r = right_now and not prev_contact[1] and prev_tick.right_cycle_fraction >= min_cycle
-        to_l = not left_now and prev_contact[0] and (prev_tick.left_code & 7) == _PSW
-        to_r = not right_now and prev_contact[1] and (prev_tick.right_code & 7) == _PSW
+        unloaded = self._unloaded_ticks
+        unloaded[0] = 0 if left_now else unloaded[0] + 1
+        unloaded[1] = 0 if right_now else unloaded[1] + 1
+        need = cfg.toe_off_ticks
+        to_l = unloaded[0] == need and (prev_tick.left_code & 7) == _PSW
+        to_r = unloaded[1] == need and (prev_tick.right_code & 7) == _PSW
         prev_contact[0] = left_now
         prev_contact[1] = right_now
         tick = self._scheduler.update(sim.time_s, (hs_l, hs_r), (to_l, to_r))
@@ -313,7 +321,10 @@ class CAWalkingController:
         for leg in (0, 1):
             i = 3 * leg
             if subs[leg] <= _PSW:
-                kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
+                if subs[leg] <= _LR:
+                    kp[i + _KNEE], kd[i + _KNEE] = cfg.loading_knee_gains
+                else:
+                    kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
                 if subs[leg] >= _TST:
                     kp[i + _ANKLE], kd[i + _ANKLE] = cfg.pushoff_ankle_gains
                 else:
@@ -328,7 +339,9 @@ class CAWalkingController:
 
 
 def _gain_class(sub_phase: int) -> int:
-    """0: IC..MSt, 1: TSt and PSw (push-off ankle), 2: swing."""
-    if sub_phase < _TST:
+    """0: IC and LR (loading knee), 1: MSt, 2: TSt and PSw (push-off ankle), 3: swing."""
+    if sub_phase <= _LR:
         return 0
-    return 1 if sub_phase <= _PSW else 2
+    if sub_phase < _TST:
+        return 1
+    return 2 if sub_phase <= _PSW else 3

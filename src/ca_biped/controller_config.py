@@ -28,7 +28,7 @@ __all__ = [
 DEFAULT_CONFIG_FILE = "controller_default.json"
 
 # Fields that may be None (meaning: use the related field's value).
-_OPTIONAL = ("kp_pushoff_ankle", "kd_pushoff_ankle")
+_OPTIONAL = ("kp_loading_knee", "kd_loading_knee", "kp_pushoff_ankle", "kd_pushoff_ankle")
 # Fields that must be > 0, and fields that must be >= 0; all other floats just finite.
 _POSITIVE = ("period_s", "target_speed_mps")
 _NON_NEGATIVE = (
@@ -38,6 +38,8 @@ _NON_NEGATIVE = (
     "kd_stance_knee",
     "kp_stance_ankle",
     "kd_stance_ankle",
+    "kp_loading_knee",
+    "kd_loading_knee",
     "kp_pushoff_ankle",
     "kd_pushoff_ankle",
     "kp_swing_hip",
@@ -72,6 +74,10 @@ class ControllerConfig:
             (pre-swing and swing) [rad]; positive moves that thigh forward.
         kp_trunk, kd_trunk: Trunk pitch regulation through the stance hip.
         kp_stance_knee, kd_stance_knee, kp_stance_ankle, kd_stance_ankle: Stance joints.
+        kp_loading_knee, kd_loading_knee: Knee gains in IC and LR, where the human knee
+            yields under the arriving body weight rather than flexing actively (a stiff knee
+            that flexes before the weight arrives lifts the heel off again); None = the
+            stance knee gains.
         kp_pushoff_ankle, kd_pushoff_ankle: Ankle gains in TSt and PSw, where the ankle
             lifts the heel and pushes off; None = the stance ankle gains.
         kp_swing_hip, kd_swing_hip, kp_swing_knee, kd_swing_knee, kp_swing_ankle,
@@ -88,6 +94,9 @@ class ControllerConfig:
             more dorsiflexion, more toe clearance).
         heel_strike_min_cycle: A foot contact counts as heel strike only after this
             fraction of the leg's cycle (rejects scuffs in early swing).
+        toe_off_ticks: Consecutive control ticks a pre-swing foot must be unloaded before
+            it counts as a toe-off (the trailing foot's force drops to zero for single
+            physics steps while the other foot lands; those are not toe-offs).
         initial_speed_mps: Forward speed of the initial state [m/s]; None = target speed.
     """
 
@@ -103,6 +112,8 @@ class ControllerConfig:
     kd_stance_knee: float = 50.0
     kp_stance_ankle: float = 400.0
     kd_stance_ankle: float = 30.0
+    kp_loading_knee: float | None = None
+    kd_loading_knee: float | None = None
     kp_pushoff_ankle: float | None = None
     kd_pushoff_ankle: float | None = None
     kp_swing_hip: float = 400.0
@@ -119,6 +130,7 @@ class ControllerConfig:
     pushoff_speed_gain: float = 0.0
     swing_ankle_offset_rad: float = 0.0
     heel_strike_min_cycle: float = 0.87
+    toe_off_ticks: int = 3
     initial_speed_mps: float | None = None
 
     def __post_init__(self) -> None:
@@ -129,8 +141,16 @@ class ControllerConfig:
         c = self.control_period_steps
         if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 50:
             raise ConfigError(f"control_period_steps must be an integer 1..50, got {c!r}")
+        n = self.toe_off_ticks
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 25:
+            raise ConfigError(f"toe_off_ticks must be an integer 1..25, got {n!r}")
         for f in dataclasses.fields(self):
-            if f.name in ("speed_class", "control_period_steps", "initial_speed_mps"):
+            if f.name in (
+                "speed_class",
+                "control_period_steps",
+                "toe_off_ticks",
+                "initial_speed_mps",
+            ):
                 continue
             if f.name in _OPTIONAL and getattr(self, f.name) is None:
                 continue
@@ -156,6 +176,13 @@ class ControllerConfig:
             )
         if self.period_s > 5.0:
             raise ConfigError(f"period_s must be <= 5 s, got {self.period_s!r}")
+
+    @property
+    def loading_knee_gains(self) -> tuple[float, float]:
+        """(kp, kd) of the knee in IC and LR."""
+        kp = self.kp_stance_knee if self.kp_loading_knee is None else self.kp_loading_knee
+        kd = self.kd_stance_knee if self.kd_loading_knee is None else self.kd_loading_knee
+        return kp, kd
 
     @property
     def pushoff_ankle_gains(self) -> tuple[float, float]:

@@ -55,6 +55,8 @@ TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     "kd_stance_knee": (10.0, 100.0),
     "kp_stance_ankle": (50.0, 600.0),
     "kd_stance_ankle": (5.0, 50.0),
+    "kp_loading_knee": (50.0, 1500.0),
+    "kd_loading_knee": (5.0, 100.0),
     "kp_pushoff_ankle": (50.0, 900.0),
     "kd_pushoff_ankle": (5.0, 60.0),
     "kp_swing_hip": (100.0, 900.0),
@@ -147,7 +149,7 @@ def evaluate_walk(
 _JOINT_WEIGHTS = {"hip": 1.0, "knee": 1.0, "ankle": 1.5}
 # Robustness runs: initial speed errors of +-20 % (issue 4) must not make it fall.
 ROBUSTNESS_FACTORS = (0.8, 1.2)
-ROBUSTNESS_DURATION_S = 15.0
+ROBUSTNESS_DURATION_S = 12.0
 ROBUSTNESS_FALL_COST = 200.0
 
 # Targets of issue 4 the cost pulls towards (human values).
@@ -204,6 +206,8 @@ def _start_value(config: ControllerConfig, name: str) -> float:
     value = getattr(config, name)
     if value is None and name in ("kp_pushoff_ankle", "kd_pushoff_ankle"):
         return config.pushoff_ankle_gains[0 if name.startswith("kp") else 1]
+    if value is None and name in ("kp_loading_knee", "kd_loading_knee"):
+        return config.loading_knee_gains[0 if name.startswith("kp") else 1]
     return float(value)
 
 
