@@ -1,16 +1,14 @@
 #!/usr/bin/env python3
-"""Baseline benchmark: bare ``mj_step`` throughput of the biped model.
+"""Baseline benchmark: bare ``mj_step`` throughput of the biped model, and the walking
+closed loop as a ratio over it, measured interleaved in this one run.
 
-Every later performance target is a ratio against this number, measured in the same run
-(``ca_biped.bench`` imports :func:`measure_bare_steps_per_s` for that). Two figures:
-
-* ``batched``: ``mj_step(model, data, nstep)``: the physics alone, in C;
+* ``batched``: ``mj_step(model, data, nstep)`` from the standing keyframe: the physics
+  alone, in C; every performance target of the project is a ratio against it;
 * ``python loop``: one ``mj_step`` call per step from Python, what a naive loop pays;
-* ``closed loop``: the walking controller driving the model (no logging), as a ratio
-  over the batched figure measured in the same run (issue 4's target: >= 0.50).
+* ``closed loop``: the walking controller (CA scheduler + references + PD + balance, no
+  logging) driving the model (issue 4's target: >= 0.50 of bare).
 
-The walker stands on the floor under a zero-torque command, so the contact solver works as
-in a rollout (it slumps slowly; the state is reset every repeat).
+``ca-biped bench`` reports these and every other figure; this script is the quick look.
 
 Usage: ``python scripts/bench_physics.py [--steps N] [--repeats R]``
 """
@@ -18,79 +16,51 @@ Usage: ``python scripts/bench_physics.py [--steps N] [--repeats R]``
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import time
 
 import mujoco
-import numpy as np
 
+from ca_biped.bench import bare_steps_per_s, closed_loop_steps_per_s, machine_info
 from ca_biped.model import build_model
 
 
-def measure_bare_steps_per_s(
-    steps: int = 20_000, repeats: int = 5, *, batched: bool = True
-) -> list[float]:
-    """Steps per second of bare ``mj_step`` on the default model, one figure per repeat."""
+def python_loop_steps_per_s(steps: int) -> float:
+    """One ``mj_step`` call per step from Python [steps/s]."""
     model = build_model()
     data = mujoco.MjData(model)
-    rates = []
-    for _ in range(repeats):
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-        start = time.perf_counter()
-        if batched:
-            mujoco.mj_step(model, data, steps)
-        else:
-            for _ in range(steps):
-                mujoco.mj_step(model, data)
-        rates.append(steps / (time.perf_counter() - start))
-    return rates
-
-
-def measure_closed_loop_steps_per_s(seconds: float = 10.0, repeats: int = 3) -> list[float]:
-    """Physics steps per second of the walking closed loop (CA scheduler + references + PD +
-    balance, no logging), one figure per repeat."""
-    from ca_biped.controller import CAWalkingController
-    from ca_biped.controller_config import load_controller_config
-    from ca_biped.simulation import Simulation
-
-    rates = []
-    for _ in range(repeats):
-        sim = Simulation()
-        controller = CAWalkingController(load_controller_config())
-        controller.reset(sim, np.random.default_rng(0))
-        n = controller.control_period_steps
-        end = round(seconds / sim.timestep_s)
-        start = time.perf_counter()
-        while sim.step_count < end:
-            controller.update(sim)
-            sim.step(n)
-        rates.append(sim.step_count / (time.perf_counter() - start))
-    return rates
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return steps / (time.perf_counter() - start)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20_000, help="physics steps per repeat")
     parser.add_argument("--repeats", type=int, default=7, help="number of repeats (median)")
+    parser.add_argument("--loop-seconds", type=float, default=10.0, help="closed loop [sim s]")
     args = parser.parse_args()
-    print(
-        f"machine: {platform.processor() or platform.machine()}, "
-        f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}"
-    )
-    for batched in (True, False):
-        rates = measure_bare_steps_per_s(args.steps, args.repeats, batched=batched)
-        label = "batched mj_step(nstep)" if batched else "python loop of mj_step"
+    m = machine_info()
+    print(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, MuJoCo {m['mujoco']}")
+    bare, loop, closed, ratios = [], [], [], []
+    for _ in range(args.repeats):
+        b = bare_steps_per_s(args.steps)
+        c = closed_loop_steps_per_s(args.loop_seconds)
+        bare.append(b)
+        closed.append(c)
+        ratios.append(c / b)
+        loop.append(python_loop_steps_per_s(args.steps))
+    for label, rates in (("batched mj_step(nstep)", bare), ("python loop of mj_step", loop)):
         print(
             f"{label:>24}: median {statistics.median(rates):,.0f} steps/s "
             f"(min {min(rates):,.0f}, max {max(rates):,.0f}, {args.repeats} repeats)"
         )
-        if batched:
-            bare = statistics.median(rates)
-    closed = statistics.median(measure_closed_loop_steps_per_s())
     print(
-        f"{'closed loop (no log)':>24}: median {closed:,.0f} steps/s = "
-        f"{closed / bare:.2f} x bare batched (target >= 0.50)"
+        f"{'closed loop (no log)':>24}: median {statistics.median(closed):,.0f} steps/s = "
+        f"{statistics.median(ratios):.2f} x bare batched, median of interleaved pairs "
+        f"(target >= 0.50)"
     )
 
 

@@ -38,7 +38,14 @@ from ca_biped.controller_config import load_controller_config
 from ca_biped.model import build_model
 from ca_biped.simulation import Simulation
 
-__all__ = ["add_arguments", "machine_info", "run", "run_benchmarks"]
+__all__ = [
+    "add_arguments",
+    "bare_steps_per_s",
+    "closed_loop_steps_per_s",
+    "machine_info",
+    "run",
+    "run_benchmarks",
+]
 
 
 def machine_info() -> dict[str, Any]:
@@ -61,7 +68,7 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def _bare_rate(steps: int) -> float:
+def bare_steps_per_s(steps: int) -> float:
     """Batched ``mj_step`` on the default model standing from its keyframe [steps/s]."""
     model = build_model()
     data = mujoco.MjData(model)
@@ -71,7 +78,7 @@ def _bare_rate(steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def _closed_loop_rate(seconds: float) -> float:
+def closed_loop_steps_per_s(seconds: float) -> float:
     """Walking closed loop (CA + references + PD + balance), no logging [steps/s]."""
     sim = Simulation()
     controller = CAWalkingController(load_controller_config())
@@ -150,14 +157,14 @@ def run_benchmarks(
     out: dict[str, Any] = {"machine": machine_info(), "quick": quick}
 
     say("bare physics")
-    bare = [_bare_rate(bare_steps) for _ in range(repeats)]
+    bare = [bare_steps_per_s(bare_steps) for _ in range(repeats)]
     out["bare"] = {"steps_per_s": statistics.median(bare), "repeats": repeats}
 
     def reference() -> float:
-        return _bare_rate(bare_steps)
+        return bare_steps_per_s(bare_steps)
 
     say("closed loop")
-    out["closed_loop"] = _paired(reference, lambda: _closed_loop_rate(loop_s), repeats)
+    out["closed_loop"] = _paired(reference, lambda: closed_loop_steps_per_s(loop_s), repeats)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for name, rate in (("logged_default", 100.0), ("logged_full", None)):
