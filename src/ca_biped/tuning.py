@@ -12,7 +12,8 @@ Objective (minimised), for a rollout of ``duration_s`` on flat ground:
   worse than any walk; a later fall is better than an earlier one);
 * otherwise :func:`human_deviation_cost`: for hip, knee and ankle (the ankle weighted 1.5),
   RMSE/3 [deg] + 10 (1 - Pearson r) of the mean normalised cycle against the human mean,
-  plus ``speed_weight`` times the speed error [m/s], plus penalties on stance share,
+  plus ``speed_weight`` times the distance of the speed from 1.3 m/s (human free walking)
+  [m/s], plus penalties on stance share,
   double support and cadence away from human values; plus 5 per CA mismatch or priority
   violation per stride; plus, with ``robustness``, 200 for each fall of two short walks
   started 20 % slower and 20 % faster (issue 4's recovery target).
@@ -97,7 +98,8 @@ def evaluate_walk(
     """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc).
 
     With ``robustness``, two more short walks start with the initial speed off by
-    :data:`ROBUSTNESS_FACTORS`; each fall among them adds :data:`ROBUSTNESS_FALL_COST`.
+    :data:`ROBUSTNESS_FACTORS` from the walk's measured speed; each fall among them adds
+    :data:`ROBUSTNESS_FALL_COST`.
     """
     sim = Simulation()
     ctl = CAWalkingController(config)
@@ -123,12 +125,12 @@ def evaluate_walk(
     if rec.fell or metrics is None:
         cost = 1000.0 + 100.0 * (duration_s - t) / duration_s
     else:
-        cost = human_deviation_cost(metrics, config.target_speed_mps, speed_weight)
+        cost = human_deviation_cost(metrics, speed_weight)
         expected = duration_s / config.period_s
         cost += 5.0 * (sched.mismatch_count + sched.violation_count) / max(expected, 1.0)
         if robustness:
             for factor in ROBUSTNESS_FACTORS:
-                start = config.replace(initial_speed_mps=factor * config.target_speed_mps)
+                start = config.replace(initial_speed_mps=factor * metrics.speed_mps)
                 trial = record_walk(Simulation(), CAWalkingController(start), ROBUSTNESS_DURATION_S)
                 if trial.fell:
                     cost += ROBUSTNESS_FALL_COST
@@ -149,18 +151,17 @@ def evaluate_walk(
 _JOINT_WEIGHTS = {"hip": 1.0, "knee": 1.0, "ankle": 1.5}
 # Robustness runs: initial speed errors of +-20 % (issue 4) must not make it fall.
 ROBUSTNESS_FACTORS = (0.8, 1.2)
-ROBUSTNESS_DURATION_S = 12.0
+ROBUSTNESS_DURATION_S = 16.0
 ROBUSTNESS_FALL_COST = 200.0
 
 # Targets of issue 4 the cost pulls towards (human values).
+_HUMAN_SPEED_MPS = 1.3  # m/s
 _STANCE_SHARE = 0.60
 _DOUBLE_SUPPORT = 0.20
 _CADENCE = 110.0  # steps/min
 
 
-def human_deviation_cost(
-    metrics: GaitMetrics, target_speed_mps: float, speed_weight: float
-) -> float:
+def human_deviation_cost(metrics: GaitMetrics, speed_weight: float = 10.0) -> float:
     """Deviation of a walk from the human reference (lower is better).
 
     Sum over hip, knee and ankle of the RMSE [deg] of the mean normalised cycle against the
@@ -171,7 +172,9 @@ def human_deviation_cost(
     for joint, comparison in metrics.comparison.items():
         weight = _JOINT_WEIGHTS[joint]
         cost += weight * (comparison.rmse_deg / 3.0 + 10.0 * (1.0 - comparison.pearson_r))
-    cost += speed_weight * abs(metrics.speed_mps - target_speed_mps)
+    # Speed is pulled towards the human free walking speed, not the config's own target,
+    # which the search may move.
+    cost += speed_weight * abs(metrics.speed_mps - _HUMAN_SPEED_MPS)
     cost += 50.0 * abs(metrics.stance_share - _STANCE_SHARE)
     cost += 50.0 * abs(metrics.double_support_share - _DOUBLE_SUPPORT)
     cost += 0.1 * abs(metrics.cadence_steps_per_min - _CADENCE)
