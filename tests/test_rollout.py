@@ -318,8 +318,14 @@ def _independent_strikes(rec: Recorder) -> tuple[list[float], list[float]]:
     # the start in stance) is not one.
     first_lift = events.toe_offs_s[0]
     # The rollout dates a strike at the first sample in contact (no interpolation) and
-    # remembers x there.
-    idx = [int(np.searchsorted(t, v)) for v in events.heel_strikes_s if v > first_lift]
+    # remembers x there; it confirms a strike EVENT_DEBOUNCE_S later, so a touch-down too
+    # close to the end of the recording is not (yet) a strike.
+    end = t[-1]
+    idx = [
+        int(np.searchsorted(t, v))
+        for v in events.heel_strikes_s
+        if first_lift < v and v + EVENT_DEBOUNCE_S <= end
+    ]
     return [float(t[i]) for i in idx], [float(rec.base_x[i]) for i in idx]
 
 
