@@ -23,5 +23,12 @@ def test_quick_bench_produces_every_figure(tmp_path: Path, capsys) -> None:  # t
     assert results["real_time_factor"] > 0
     assert results["reader"]["messages_per_s"] > 0
     assert {"cpu", "cores", "python", "mujoco", "numpy"} <= set(results["machine"])
+    names = [c["name"] for c in results["classifiers"]]
+    assert any(n.startswith("ELM") for n in names) and any("linear" in n for n in names)
+    for c in results["classifiers"]:
+        assert c["train_s"] > 0 and 0.0 <= c["accuracy"] <= 1.0
+    workers = sorted(e["workers"] for e in results["stability"])
+    assert workers == [1, 1, 2, 2]
+    assert all(e["seconds"] > 0 for e in results["stability"])
     table = capsys.readouterr().out
     assert "| closed loop, no logging |" in table

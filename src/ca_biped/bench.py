@@ -145,6 +145,102 @@ def _reader_throughput(path: Path, repeats: int) -> dict[str, float]:
     }
 
 
+def _classifier_timings(folder: Path, quick: bool) -> list[dict[str, Any]]:
+    """ELM vs RBF SVM vs the paper's linear regression on one data set from rollouts.
+
+    Train on the first rollouts, test on the last one (a held-out rollout); the same
+    standardised features for every classifier. The SVM needs scikit-learn (the optional
+    ``baselines`` extra); without it that row is left out.
+    """
+    from ca_biped.classify import fit_standardiser
+    from ca_biped.elm import ELMClassifier, LeastSquaresClassifier
+    from ca_biped.phase_dataset import build_phase_dataset
+    from ca_biped.rollout import RolloutOptions, run_rollout
+
+    paths = []
+    for i, slope in enumerate((0.0, -1.0, 1.0, -0.5)):
+        path = folder / f"cls_{i}.mcap"
+        duration = 8.0 if quick else 20.0
+        run_rollout(RolloutOptions(duration_s=duration, slope_deg=slope, log_path=path))
+        paths.append(path)
+    data = build_phase_dataset(paths)
+    X = data.features()
+    y = data.ca_label
+    test = data.group == data.group.max()
+    scaler = fit_standardiser(X[~test])
+    X_train, X_test = scaler.transform(X[~test]), scaler.transform(X[test])
+    y_train, y_test = y[~test], y[test]
+    models: list[tuple[str, Any, str]] = [
+        ("ELM (400 sigmoid nodes)", ELMClassifier(400, "sigmoid", 1e3, random_state=0), ""),
+        ("linear regression (paper)", LeastSquaresClassifier(), "reported"),
+    ]
+    try:
+        from sklearn.svm import SVC
+
+        models.insert(1, ("RBF SVM", SVC(), "ELM >= 20x faster"))
+    except ImportError:  # pragma: no cover - the baselines extra is not installed
+        pass
+    out = []
+    for name, model, target in models:
+        start = time.perf_counter()
+        model.fit(X_train, y_train)
+        train_s = time.perf_counter() - start
+        start = time.perf_counter()
+        predicted = model.predict(X_test)
+        predict_s = time.perf_counter() - start
+        out.append(
+            {
+                "name": name,
+                "train_s": train_s,
+                "predict_s": predict_s,
+                "accuracy": float(np.mean(predicted == y_test)),
+                "train_samples": len(y_train),
+                "target": target,
+            }
+        )
+    return out
+
+
+def _stability_timings(quick: bool) -> list[dict[str, Any]]:
+    """Wall time of one Floquet computation and of a slope sweep with 1 and 2 workers."""
+    from ca_biped.stability import StrideMap, find_gait_fixed_point, gait_floquet, sweep_slopes
+
+    eps = (1e-3,) if quick else (1e-4, 3e-4, 1e-3)
+    slopes = (0.0, 1.0) if quick else tuple(range(-8, 9))
+    stride_map = StrideMap(settle_strides=5 if quick else 20)
+    settled = find_gait_fixed_point(stride_map, max_iter=3 if quick else 60)
+    out = []
+    for workers in (1, 2):
+        start = time.perf_counter()
+        gait_floquet(stride_map, settled.x_star, eps, workers=workers)
+        out.append(
+            {
+                "name": f"one Floquet computation ({len(eps)} sizes), {workers} worker(s)",
+                "seconds": time.perf_counter() - start,
+                "workers": workers,
+            }
+        )
+    for workers in (1, 2):
+        start = time.perf_counter()
+        sweep_slopes(
+            slopes,
+            strides=5 if quick else 30,
+            floquet=not quick,
+            eps_values=eps,
+            max_iter=3 if quick else 60,
+            workers=workers,
+        )
+        out.append(
+            {
+                "name": f"slope sweep ({len(slopes)} slopes), {workers} worker(s)",
+                "seconds": time.perf_counter() - start,
+                "workers": workers,
+                "target": "2 workers >= 1.7x faster" if workers == 2 else "",
+            }
+        )
+    return out
+
+
 def run_benchmarks(
     quick: bool = False, progress: Callable[[str], None] | None = None
 ) -> dict[str, Any]:
@@ -183,6 +279,10 @@ def run_benchmarks(
         out["real_time_factor"] = out["logged_default"]["steps_per_s"] * 0.001
         say("log reader")
         out["reader"] = _reader_throughput(folder / "bench_None.mcap", repeats)
+        say("ELM vs SVM vs linear")
+        out["classifiers"] = _classifier_timings(folder, quick)
+    say("stability timings")
+    out["stability"] = _stability_timings(quick)
     out["targets"] = {
         "closed_loop_ratio_min": 0.50,
         "logged_default_ratio_min": 0.40,
