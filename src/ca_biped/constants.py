@@ -61,6 +61,11 @@ STAND_KEYFRAME: Final = "stand"
 # 2 % of body weight, well above solver noise and below any loaded stance.
 CONTACT_THRESHOLD_N: Final = 0.02 * BODY_MASS_KG * GRAVITY_MPS2
 
+# Fall criteria, shared by every loop that drives the walker: hips lower than this above
+# the floor (along the vertical) [m], or the trunk pitched beyond this [rad].
+FALL_HIP_HEIGHT_M: Final = 0.55
+FALL_PITCH_RAD: Final = 1.0
+
 # Slope limits for a terrain variant [deg]; beyond these the planar model's friction
 # (mu = 0.9, about 42 deg) and joint ranges make the question meaningless.
 MAX_ABS_SLOPE_DEG: Final = 20.0

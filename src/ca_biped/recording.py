@@ -13,14 +13,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ca_biped.constants import FALL_HIP_HEIGHT_M, FALL_PITCH_RAD
 from ca_biped.control_interface import GaitController
 from ca_biped.exceptions import SimulationDivergedError
 from ca_biped.simulation import Simulation
 
 __all__ = ["FALL_HIP_HEIGHT_M", "FALL_PITCH_RAD", "WalkRecord", "is_fallen", "record_walk"]
-
-FALL_HIP_HEIGHT_M = 0.55  # hips below this height above the floor: fallen [m]
-FALL_PITCH_RAD = 1.0  # trunk pitch beyond this: fallen [rad]
 
 
 class WalkRecord(NamedTuple):

@@ -60,11 +60,11 @@ __all__ = [
 
 #: How a rollout can end.
 TERMINATIONS: Final = ("completed", "fell", "interrupted", "diverged")
-#: Fall criteria: hips lower than this above the floor [m] ...
-FALL_HIP_HEIGHT_M: Final = 0.55
-#: ... or the trunk pitched further than this [rad] ...
-FALL_PITCH_RAD: Final = 1.0
-#: ... or a geom other than a foot's touching the floor.
+#: Fall criteria: hips lower than this above the floor [m], or the trunk pitched further
+#: than this [rad] (both from constants, shared with ca_biped.recording), or a geom other
+#: than a foot's touching the floor.
+FALL_HIP_HEIGHT_M: Final = C.FALL_HIP_HEIGHT_M
+FALL_PITCH_RAD: Final = C.FALL_PITCH_RAD
 #: A heel strike counts only after the foot was off the ground this long [s] (contact chatter
 #: and small bounces after touch-down are not new steps).
 HEEL_STRIKE_DEBOUNCE_S: Final = EVENT_DEBOUNCE_S  # same as the offline gait metrics [s]
@@ -498,15 +498,11 @@ def _loop(
     progress_every = max(1, (total_steps - start_step) // (period * _PROGRESS_STEPS))
     fall_check = _FallCheck(sim)
     d = sim.data
-    m = sim.model
-    # Vertical ground-reaction force on the left foot straight from sensordata (a scalar
-    # read; Simulation.foot_contacts allocates arrays). The sensor reports the foot's force
-    # on the floor, so the reaction is its negative.
-    sid = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, C.FOOT_FORCE_SENSORS[0]))
-    left_fz = int(m.sensor_adr[sid]) + 3  # sensor layout: [found, fx, fy, fz]
-    threshold = C.CONTACT_THRESHOLD_N
-    sd = d.sensordata
-    left = HeelStrikeDetector(in_contact=-float(sd[left_fz]) > threshold)
+    # Vertical ground reaction on the feet as two scalars (Simulation.foot_contacts
+    # allocates arrays).
+    forces = sim.foot_normal_forces
+    threshold = sim.contact_threshold_n
+    left = HeelStrikeDetector(in_contact=forces()[0] > threshold)
     qpos = d.qpos
     ix = fall_check.x_index  # qpos index of the base's forward position
     x_start = float(qpos[ix])
@@ -541,7 +537,7 @@ def _loop(
             break
         tick += 1
         t = sim.step_count * dt
-        left.update(t, -float(sd[left_fz]) > threshold, float(qpos[ix]))
+        left.update(t, forces()[0] > threshold, float(qpos[ix]))
         if progress is not None and tick % progress_every == 0:
             progress((sim.step_count - start_step) * dt, options.duration_s)
     duration = (sim.step_count - start_step) * dt
