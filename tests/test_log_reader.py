@@ -7,7 +7,7 @@ import random
 import struct
 import warnings
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import orjson
@@ -16,8 +16,9 @@ from mcap.reader import make_reader
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import Writer
+from support.fake_ca import SUB_PHASES, FakeCA
 
-from ca_biped.control_interface import ControllerTelemetry, LegPhase, PoseHoldController
+from ca_biped.control_interface import ControllerTelemetry, PoseHoldController
 from ca_biped.exceptions import LogFormatError
 from ca_biped.log_reader import (
     BASE_STATE_COLUMNS,
@@ -33,50 +34,6 @@ from ca_biped.rollout import RolloutOptions, run_rollout
 from ca_biped.simulation import Push, Simulation
 
 INTERVAL = 3  # control ticks per sample at the default 100 Hz request on a 250 Hz controller
-SUB_PHASES = ("IC", "LR", "MSt", "TSt", "PSw", "ISw", "MSw", "TSw")
-
-
-class Record(NamedTuple):
-    time_s: float
-    leg: int
-    from_code: int
-    to_code: int
-    cause: str
-    predicted_code: int | None
-    mismatch: bool
-    note: str | None
-
-
-class FakeCA(PoseHoldController):
-    """Stands, with a fake CA whose left code advances every 25 ticks (right stays 12)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.ticks = 0
-        self.left = 0
-        self.pending: list[Record] = []
-
-    def update(self, sim: Simulation) -> None:
-        super().update(sim)
-        if self.ticks and self.ticks % 25 == 0:
-            new = (self.left + 1) % 8
-            predicted = None if new == 3 else new
-            note = "no prediction" if predicted is None else None
-            self.pending.append(
-                Record(sim.time_s, 0, self.left, new, "clock", predicted, predicted is None, note)
-            )
-            self.left = new
-        self.ticks += 1
-
-    def telemetry(self) -> ControllerTelemetry:
-        base = super().telemetry()
-        left = LegPhase(self.left, SUB_PHASES[self.left], (self.left + 1) % 8, 0.5, 0.25)
-        right = LegPhase(12, "PSw", 13, 0.1, 0.55)
-        return ControllerTelemetry(base.reference_rad, base.pd_error_rad, (left, right))
-
-    def pop_transitions(self) -> list[Any]:
-        out, self.pending = self.pending, []
-        return out
 
 
 class Spy(PoseHoldController):
@@ -177,7 +134,7 @@ def test_arrays_are_read_only(finished: Path) -> None:
 
 def test_phase_codes_follow_the_last_phase_message(tmp_path: Path) -> None:
     path = tmp_path / "ca.mcap"
-    run_rollout(RolloutOptions(duration_s=1.2, log_path=path), FakeCA())
+    run_rollout(RolloutOptions(duration_s=1.2, log_path=path), FakeCA(left_leg=0))
     log = load_log(path)
     assert len(log.phase_time_s) == 1 + 11  # first tick + a change every 25 ticks
     assert len(log.transitions) == 11

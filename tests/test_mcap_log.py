@@ -7,21 +7,21 @@ validator below (types, required fields, bounds, enums/consts, patterns, array l
 
 from __future__ import annotations
 
-import enum
 import io
 import itertools
 import math
 import re
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import orjson
 import pytest
 from mcap.reader import make_reader
+from support.fake_ca import SUB_PHASES, FakeCA, FakeTransition
 
 from ca_biped import foxglove_schemas as S
-from ca_biped.control_interface import ControllerTelemetry, LegPhase, PoseHoldController
+from ca_biped.control_interface import PoseHoldController
 from ca_biped.mcap_log import (
     PROFILE,
     TOPICS,
@@ -34,7 +34,6 @@ from ca_biped.rollout import RolloutOptions, run_rollout
 from ca_biped.simulation import Simulation
 
 NS_PER_STEP = 1_000_000
-SUB_PHASES = ("IC", "LR", "MSt", "TSt", "PSw", "ISw", "MSw", "TSw")
 
 # ----------------------------------------------------------------------------- validator
 
@@ -124,63 +123,6 @@ def test_the_validator_catches_errors() -> None:
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-class Leg(enum.IntEnum):
-    LEFT = 0
-    RIGHT = 1
-
-
-class FakeTransition(NamedTuple):
-    time_s: float
-    leg: Leg
-    from_code: int
-    to_code: int
-    cause: str
-    predicted_code: int | None
-    mismatch: bool
-    note: str | None
-
-
-class FakeCA(PoseHoldController):
-    """Stands, and runs a fake CA: the left leg's code advances every 25 ticks."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.ticks = 0
-        self.left = 0
-        self.pending: list[FakeTransition] = []
-
-    def update(self, sim: Simulation) -> None:
-        super().update(sim)
-        if self.ticks and self.ticks % 25 == 0:
-            new = (self.left + 1) % 8
-            predicted = None if new == 3 else new
-            note = None if predicted is not None else "no prediction"
-            self.pending.append(
-                FakeTransition(
-                    sim.time_s,
-                    Leg.LEFT,
-                    self.left,
-                    new,
-                    "clock",
-                    predicted,
-                    predicted is None,
-                    note,
-                )
-            )
-            self.left = new
-        self.ticks += 1
-
-    def telemetry(self) -> ControllerTelemetry:
-        base = super().telemetry()
-        left = LegPhase(self.left, SUB_PHASES[self.left], (self.left + 1) % 8, 0.5, 0.25)
-        right = LegPhase(8 | 4, "PSw", 8 | 5, 0.1, 0.55)
-        return ControllerTelemetry(base.reference_rad, base.pd_error_rad, (left, right))
-
-    def pop_transitions(self) -> list[Any]:
-        out, self.pending = self.pending, []
-        return out
 
 
 def _rollout(path: Path, controller: Any = None, **kwargs: Any) -> Path:
