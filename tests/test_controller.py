@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import mujoco
 import numpy as np
@@ -13,6 +14,7 @@ from ca_biped.controller import CAWalkingController
 from ca_biped.controller_config import load_controller_config
 from ca_biped.gait_events import detect_gait_events
 from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
+from ca_biped.model import ModelVariant
 from ca_biped.recording import WalkRecord, record_walk
 from ca_biped.simulation import Simulation
 
@@ -127,12 +129,55 @@ def test_restarts_from_a_snapshot_are_bit_identical() -> None:
     record_walk(sim, controller, 3.0)
     physics = sim.get_state()
     memory = controller.snapshot()
+    # The PD gains live in the model; set_state recomputes the actuator forces (which the
+    # next tick reads) with whatever gains are there, so they are part of the restart.
+    gains = sim.model.actuator_biasprm.copy()
     record_walk(sim, controller, 1.0, reset=False)  # wander off, then come back twice
+    sim.model.actuator_biasprm[:] = gains
     sim.set_state(physics)
     controller.restore(memory)
     first = record_walk(sim, controller, 2.0, reset=False)
+    sim.model.actuator_biasprm[:] = gains
     sim.set_state(physics)
     controller.restore(memory)
     again = record_walk(sim, controller, 2.0, reset=False)
     np.testing.assert_array_equal(first.joint_angles_rad, again.joint_angles_rad)
     np.testing.assert_array_equal(first.base, again.base)
+
+
+# ------------------------------------------------------------------ slopes
+
+
+@pytest.mark.parametrize("slope_deg", [-3.0])
+def test_slope_estimate_from_the_feet_follows_the_floor(slope_deg: float) -> None:
+    """The estimate starts from the floor the walker stands on, then comes from the feet
+    in double support: a wrong value is corrected at the next double support."""
+    sim = Simulation.from_file(variant=ModelVariant(slope_deg=slope_deg))
+    controller = CAWalkingController(load_controller_config())
+    controller.reset(sim, np.random.default_rng(0))
+    assert controller.slope_estimate_rad == pytest.approx(math.radians(slope_deg), abs=1e-9)
+    controller._slope_rad = 0.0  # a wrong estimate that the steps must correct
+    record = record_walk(sim, controller, 4.0, reset=False)
+    assert not record.fell, record.reason
+    assert math.degrees(controller.slope_estimate_rad) == pytest.approx(slope_deg, abs=0.6)
+
+
+def test_slope_estimate_on_level_ground_stays_near_zero(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    _, controller, _ = long_walk
+    assert abs(math.degrees(controller.slope_estimate_rad)) < 0.6
+
+
+def test_start_on_a_slope_turns_the_legs_with_the_floor() -> None:
+    level = Simulation()
+    sloped = Simulation.from_file(variant=ModelVariant(slope_deg=5.0))
+    for sim in (level, sloped):
+        CAWalkingController(load_controller_config()).reset(sim, np.random.default_rng(0))
+    gamma = math.radians(5.0)
+    dq = sloped.joint_angles_view - level.joint_angles_view
+    np.testing.assert_allclose(dq, [gamma, 0, 0, gamma, 0, 0], atol=1e-12)
+    b0, b1 = level.base_state(), sloped.base_state()
+    assert b1.pitch_rad == pytest.approx(b0.pitch_rad)  # the trunk keeps its world pitch
+    assert b1.vz_mps / b1.vx_mps == pytest.approx(math.tan(gamma))
+    assert math.hypot(b1.vx_mps, b1.vz_mps) == pytest.approx(b0.vx_mps)

@@ -77,6 +77,22 @@ def test_sloped_floor_supports_the_standing_walker() -> None:
     assert np.all((depth > -2e-3) & (depth < 0.0))
 
 
+def test_touching_sphere_centres_of_a_standing_walker() -> None:
+    sim = Simulation()
+    _stand(sim, 1.0)
+    left, right = sim.touching_sphere_centres()
+    assert left is not None and right is not None
+    radius = float(sim.model.geom_size[sim.model.geom("left_heel").id, 0])
+    # Heel centres (the heel is reported when both spheres of a foot touch), one radius up,
+    # less the millimetre the soft contact sinks.
+    for centre, name in ((left, "left_heel"), (right, "right_heel")):
+        assert centre[0] == pytest.approx(float(sim.data.geom(name).xpos[0]))
+        assert centre[1] == pytest.approx(radius, abs=2e-3)
+    # In the air, no foot touches.
+    sim.set_pose(np.zeros(6), base_z_m=2.0)
+    assert sim.touching_sphere_centres() == (None, None)
+
+
 def test_push_changes_momentum_by_impulse() -> None:
     """A push on the airborne walker changes the whole body's momentum by F * T.
 

@@ -241,22 +241,15 @@ def test_empirical_floquet_recovers_a_known_linear_map() -> None:
 # ------------------------------------------------------------------ walking targets
 
 
-# Known shortfall (issue 8): the tuned default walks flat ground but falls on +-4 deg
-# slopes (it was tuned on flat ground only and has no slope adaptation). strict=True makes
-# this test fail as soon as the walker does walk them, so the marker cannot go stale.
-_SLOPES_NOT_YET_WALKED = pytest.mark.xfail(
-    strict=True, reason="issue 8: the default controller does not walk +-4 deg slopes yet"
+# Known shortfall (issue 8): the tuned default (no slope gains yet) falls on +4 deg.
+# strict=True makes this test fail as soon as the walker does walk it.
+_SLOPE_NOT_YET_WALKED = pytest.mark.xfail(
+    strict=True, reason="issue 8: the default controller does not walk +4 deg yet"
 )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "slope_deg",
-    [
-        pytest.param(-4.0, marks=_SLOPES_NOT_YET_WALKED),
-        pytest.param(4.0, marks=_SLOPES_NOT_YET_WALKED),
-    ],
-)
+@pytest.mark.parametrize("slope_deg", [-4.0, pytest.param(4.0, marks=_SLOPE_NOT_YET_WALKED)])
 def test_four_degree_slopes_are_walked_for_30_strides(slope_deg: float) -> None:
     walk = walk_strides(WalkerSpec(ModelVariant(slope_deg=slope_deg)), STRIDES)
     assert walk.walked, f"{slope_deg:+g} deg: {walk.strides} strides, then {walk.reason}"

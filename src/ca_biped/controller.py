@@ -16,6 +16,10 @@ Each control tick:
    * the other leg's thigh tracks its reference in the world frame, shifted in swing by
      foot-placement feedback ``c_d * d + c_v * (v - v_target)`` (d: COM ahead of the stance
      ankle [m], v: COM forward velocity [m/s]).
+5. Slopes: in double support the floor's slope gamma is estimated from where the feet
+   touch (:meth:`CAWalkingController._estimate_slope`), and the swing-thigh target, trunk
+   lean, push-off ankle angle and stiffness, stance and swing knee targets and the target
+   speed shift by their ``slope_*`` gains times gamma.
 
 The PD laws run inside MuJoCo at the physics rate (the motors' affine bias, see
 :meth:`ca_biped.simulation.Simulation.set_pd_gains`); this class sets gains, targets and
@@ -34,6 +38,7 @@ target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hi
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any
 
 import numpy as np
@@ -49,6 +54,13 @@ __all__ = ["CAWalkingController"]
 
 _HIP, _KNEE, _ANKLE = 0, 1, 2
 _LR, _TST, _PSW, _ISW = 1, 3, 4, 5
+# Slope estimation: least horizontal distance between the touching feet [m], steepest
+# slope believed [rad], and the deadband [rad]: a measurement within 0.5 deg of the
+# estimate leaves it unchanged (the measurement wanders by a few tenths of a degree from
+# step to step with the soft contact's depth).
+_MIN_STEP_M = 0.1
+_MAX_SLOPE_RAD = 0.35
+_SLOPE_DEADBAND_RAD = math.radians(0.5)
 
 
 class CAWalkingController:
@@ -70,6 +82,7 @@ class CAWalkingController:
             )
         )
         self._trunk_target = cfg.trunk_pitch_rad
+        self._slope_rad = 0.0
         self._inv_period = 1.0 / cfg.period_s
         self._pelvis_tilt = self._ref.pelvis_tilt_rad
         self._target = np.zeros(6)
@@ -102,6 +115,11 @@ class CAWalkingController:
     def reference(self) -> ReferenceTrajectories:
         """The reference trajectories tracked."""
         return self._ref
+
+    @property
+    def slope_estimate_rad(self) -> float:
+        """The current estimate of the floor's slope [rad], uphill positive."""
+        return self._slope_rad
 
     @property
     def last_error(self) -> np.ndarray:
@@ -140,8 +158,10 @@ class CAWalkingController:
     def snapshot(self) -> dict[str, Any]:
         """Everything the controller remembers between ticks (a deep copy).
 
-        With :meth:`ca_biped.simulation.Simulation.get_state` this makes a rollout
-        restartable from any tick, which the stability analysis needs.
+        With :meth:`ca_biped.simulation.Simulation.get_state` and the model's
+        ``actuator_biasprm`` (the PD gains live in the model, and the actuator forces that
+        ``set_state`` recomputes, which the next tick reads, depend on them) this makes a
+        rollout restartable from any tick, which the stability analysis needs.
         """
         return copy.deepcopy(
             {
@@ -150,6 +170,7 @@ class CAWalkingController:
                 "prev_contact": self._prev_contact,
                 "unloaded_ticks": self._unloaded_ticks,
                 "stance_leg": self._stance_leg,
+                "slope_rad": self._slope_rad,
                 "target": self._target,
                 "error": self._error,
             }
@@ -163,6 +184,7 @@ class CAWalkingController:
         self._prev_contact = state["prev_contact"]
         self._unloaded_ticks = state["unloaded_ticks"]
         self._stance_leg = state["stance_leg"]
+        self._slope_rad = state["slope_rad"]
         self._target = state["target"]
         self._error = state["error"]
         # The PD gains live in the model, not in the physics state: rewrite them at the
@@ -189,11 +211,22 @@ class CAWalkingController:
             # Human thigh angle in the world, seen from this model's trunk pitch.
             q[3 * leg + _HIP] += self._trunk_target - self._ref.pelvis_tilt_rad
             qd[3 * leg : 3 * leg + 3] = rates[:, 0] * self._inv_period
+        # The walker starts standing on the floor it is put on: the slope estimate starts
+        # from the floor's normal, the legs are turned with the floor (joint angles relative
+        # to it as on level ground; the trunk keeps its world-frame pitch) and the initial
+        # velocity is along the floor. From then on the estimate comes from the feet in
+        # double support (see _estimate_slope).
+        normal = sim.floor_normal()
+        gamma = math.atan2(-float(normal[0]), float(normal[2]))
+        self._slope_rad = gamma
+        q[_HIP] += gamma
+        q[3 + _HIP] += gamma
+        v0 = cfg.initial_speed
         sim.set_pose(
             q,
             base_pitch_rad=self._trunk_target,
             joint_velocities_radps=qd,
-            base_velocity=(cfg.initial_speed, 0.0, 0.0),
+            base_velocity=(v0 * math.cos(gamma), v0 * math.sin(gamma), 0.0),
         )
         self._prev_contact = [True, True]
         self._unloaded_ticks = [0, 0]
@@ -230,6 +263,9 @@ class CAWalkingController:
         prev_contact[1] = right_now
         tick = self._scheduler.update(sim.time_s, (hs_l, hs_r), (to_l, to_r))
         self._tick = tick
+        if left_now and right_now:
+            self._estimate_slope(sim)
+        gamma = self._slope_rad
 
         q = sim.joint_angles_view
         qd = sim.joint_velocities_view
@@ -261,30 +297,35 @@ class CAWalkingController:
             dkr * inv_period,
             dar * inv_period,
         ]
+        target_speed = cfg.target_speed_mps + cfg.slope_speed_gain * gamma
+        stance_knee_offset = cfg.stance_knee_offset_rad + cfg.slope_stance_knee_gain * gamma
+        swing_knee_offset = cfg.slope_swing_knee_gain * gamma
         for leg in (0, 1):
             sub = subs[leg]
             i = 3 * leg
             if sub > _PSW:
                 target[i + _ANKLE] += cfg.swing_ankle_offset_rad
+                target[i + _KNEE] += swing_knee_offset
             elif sub >= _TST:
-                shortfall = cfg.target_speed_mps - vx
-                push = cfg.pushoff_ankle_offset_rad
+                shortfall = target_speed - vx
+                push = cfg.pushoff_ankle_offset_rad - cfg.slope_pushoff_gain * gamma
                 if shortfall > 0.0:
                     push -= cfg.pushoff_speed_gain * shortfall
                 target[i + _ANKLE] += push
             if sub < _PSW:
-                target[i + _KNEE] += cfg.stance_knee_offset_rad
+                target[i + _KNEE] += stance_knee_offset
 
         # Swing (or pre-swing) hip: world-frame thigh target with foot-placement feedback.
         j = 3 * swing + _HIP
         # The data's hip flexion is against a pelvis tilted forward by pelvis_tilt_rad, so
         # the human thigh's angle from the vertical is hip - tilt.
         thigh_target = target[j] - self._pelvis_tilt + cfg.thigh_offset_rad
+        thigh_target += cfg.slope_thigh_gain * gamma
         if subs[swing] >= _ISW:
             d = sim.com_x() - sim.foot_x(stance)
             # Trunk frame velocity stands in for the COM's: the trunk carries 68 % of the
             # mass and reading it costs nothing.
-            thigh_target += cfg.c_d * d + cfg.c_v * (vx - cfg.target_speed_mps)
+            thigh_target += cfg.c_d * d + cfg.c_v * (vx - target_speed)
             thigh_target += cfg.swing_hip_offset_rad
         target[j] = thigh_target + phi
         rate[j] += phi_dot
@@ -292,7 +333,7 @@ class CAWalkingController:
         # Stance hip: trunk pitch in the world frame, minus the swing hip's torque.
         k = 3 * stance + _HIP
         alpha = float(q[k]) - phi
-        target[k] = self._trunk_target + alpha
+        target[k] = self._trunk_target + cfg.slope_trunk_gain * gamma + alpha
         rate[k] = float(qd[k]) - phi_dot
         ff_stance_hip = -sim.actuator_force(j)
 
@@ -314,6 +355,28 @@ class CAWalkingController:
         err -= q
         self._target[:] = target
 
+    def _estimate_slope(self, sim: Simulation) -> None:
+        """Update the slope estimate in double support from where the feet touch.
+
+        One contact sphere of each foot touches the floor and all spheres have one radius,
+        so the line through the two touching centres runs parallel to the floor: its angle
+        is the local slope (uphill +). Feet closer than :data:`_MIN_STEP_M`, a slope
+        steeper than :data:`_MAX_SLOPE_RAD` or one within :data:`_SLOPE_DEADBAND_RAD` of
+        the estimate give no update.
+        """
+        left, right = sim.touching_sphere_centres()
+        if left is None or right is None:
+            return
+        back, front = (left, right) if left[0] <= right[0] else (right, left)
+        dx = front[0] - back[0]
+        if dx < _MIN_STEP_M:
+            return
+        slope = math.atan2(front[1] - back[1], dx)
+        if abs(slope) <= _MAX_SLOPE_RAD and abs(slope - self._slope_rad) > _SLOPE_DEADBAND_RAD:
+            self._slope_rad = slope
+            if self._cfg.slope_pushoff_stiffness_gain != 0.0:
+                self._gain_key = None  # the push-off stiffness depends on the slope
+
     def _gains_for(self, stance: int, subs: tuple[int, int]) -> tuple[list[float], list[float]]:
         cfg = self._cfg
         kp = [0.0] * 6
@@ -326,7 +389,9 @@ class CAWalkingController:
                 else:
                     kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
                 if subs[leg] >= _TST:
-                    kp[i + _ANKLE], kd[i + _ANKLE] = cfg.pushoff_ankle_gains
+                    kp_push, kd_push = cfg.pushoff_ankle_gains
+                    scale = max(0.0, 1.0 + cfg.slope_pushoff_stiffness_gain * self._slope_rad)
+                    kp[i + _ANKLE], kd[i + _ANKLE] = kp_push * scale, kd_push
                 else:
                     kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_stance_ankle, cfg.kd_stance_ankle
             else:

@@ -98,6 +98,17 @@ class ControllerConfig:
             it counts as a toe-off (the trailing foot's force drops to zero for single
             physics steps while the other foot lands; those are not toe-offs).
         initial_speed_mps: Forward speed of the initial state [m/s]; None = target speed.
+        slope_thigh_gain: Swing-thigh target change per unit of estimated slope gamma
+            [rad/rad] (1 turns the leg with the floor).
+        slope_trunk_gain: Trunk pitch target change per unit slope [rad/rad] (positive
+            leans into an uphill slope).
+        slope_pushoff_gain: Extra push-off (ankle plantarflexion in TSt and PSw) per unit
+            slope [rad/rad] (positive: more push-off uphill, less downhill).
+        slope_pushoff_stiffness_gain: Relative change of the push-off ankle stiffness per
+            unit slope [1/rad]: ``kp_pushoff * max(0, 1 + gain * gamma)``.
+        slope_stance_knee_gain: Stance knee target change per unit slope [rad/rad].
+        slope_swing_knee_gain: Swing knee target change per unit slope [rad/rad].
+        slope_speed_gain: Target speed change per unit slope [m/s/rad].
     """
 
     speed_class: str = "Free"
@@ -132,6 +143,13 @@ class ControllerConfig:
     heel_strike_min_cycle: float = 0.87
     toe_off_ticks: int = 3
     initial_speed_mps: float | None = None
+    slope_thigh_gain: float = 0.0
+    slope_trunk_gain: float = 0.0
+    slope_pushoff_gain: float = 0.0
+    slope_pushoff_stiffness_gain: float = 0.0
+    slope_stance_knee_gain: float = 0.0
+    slope_swing_knee_gain: float = 0.0
+    slope_speed_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if self.speed_class not in SPEED_CLASSES:

@@ -133,6 +133,12 @@ class Simulation:
             )
             self._trunk_id = self._id(mujoco.mjtObj.mjOBJ_BODY, C.TRUNK_BODY)
             self._foot_ids = tuple(self._id(mujoco.mjtObj.mjOBJ_BODY, n) for n in C.FOOT_BODIES)
+            # Contact spheres: left heel, left toe, right heel, right toe.
+            self._sphere_list = [
+                self._id(mujoco.mjtObj.mjOBJ_GEOM, name)
+                for pair in zip(C.HEEL_GEOMS, C.TOE_GEOMS, strict=True)
+                for name in pair
+            ]
             self._floor_id = self._id(mujoco.mjtObj.mjOBJ_GEOM, C.FLOOR_GEOM)
             sensor_ids = [self._id(mujoco.mjtObj.mjOBJ_SENSOR, n) for n in C.FOOT_FORCE_SENSORS]
         except KeyError as exc:
@@ -309,6 +315,36 @@ class Simulation:
     def foot_x(self, leg: int) -> float:
         """Forward position of a foot's ankle (0 left, 1 right) [m], world frame."""
         return float(self._data.xpos[self._foot_ids[leg], 0])
+
+    def touching_sphere_centres(
+        self,
+    ) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+        """For each foot (left, right), the centre (x, z) [m] of a contact sphere that
+        touches the floor (the heel if both do), world frame; None for a foot that does not.
+
+        All contact spheres have one radius, so the centres of any two touching spheres lie
+        on a line parallel to the floor, up to their contact penetrations. Contacts and
+        positions are those of the last step's start, like every derived quantity.
+        """
+        d = self._data
+        floor = self._floor_id
+        spheres = self._sphere_list
+        touching = [False, False, False, False]
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            other = g2 if g1 == floor else g1 if g2 == floor else -1
+            if other in spheres:
+                touching[spheres.index(other)] = True
+        xpos = d.geom_xpos
+        out: list[tuple[float, float] | None] = [None, None]
+        for leg in (0, 1):
+            for k in (2 * leg, 2 * leg + 1):
+                if touching[k]:
+                    p = xpos[spheres[k]]
+                    out[leg] = (float(p[0]), float(p[2]))
+                    break
+        return out[0], out[1]
 
     def joint_angle(self, name: str) -> float:
         """One joint angle by name [rad]."""

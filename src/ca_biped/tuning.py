@@ -16,14 +16,23 @@ Objective (minimised), for a rollout of ``duration_s`` on flat ground:
   [m/s], plus penalties on stance share,
   double support and cadence away from human values; plus 5 per CA mismatch or priority
   violation per stride; plus, with ``robustness``, 200 for each fall of two short walks
-  started 20 % slower and 20 % faster (issue 4's recovery target).
+  started 20 % slower and 20 % faster (issue 4's recovery target); plus, with ``pushes``,
+  20 for each push of +-150 N for 0.2 s (issue 8's worst-phase target) at 8 points of the
+  stride that the walker does not recover from.
+
+Slope objective (:func:`evaluate_slopes`, ``slopes_deg`` given): the walker starts on each
+slope of a set and walks up to ``strides`` left strides (:func:`ca_biped.stability.walk_strides`);
+the cost is the sum over slopes of 10 per stride missing plus, for a completed walk, the
+distance of its speed from 1.2 m/s [m/s], or 5 for a fall. It tunes the slope-adaptation
+terms (:data:`SLOPE_BOUNDS`), which do nothing on level ground, so the level gait and its
+score stay as they were.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -36,9 +45,13 @@ from ca_biped.recording import record_walk
 from ca_biped.simulation import Simulation
 
 __all__ = [
+    "DEFAULT_TUNING_SLOPES_DEG",
+    "SLOPE_BOUNDS",
     "TUNED_BOUNDS",
+    "SlopeScore",
     "WalkScore",
     "bounds_around",
+    "evaluate_slopes",
     "evaluate_walk",
     "human_deviation_cost",
     "tune_controller",
@@ -73,6 +86,23 @@ TUNED_BOUNDS: dict[str, tuple[float, float]] = {
     "swing_ankle_offset_rad": (0.0, 0.3),
 }
 
+# The slope-adaptation terms (zero effect on level ground) and the initial speed, searched
+# over their whole ranges by the slope objective.
+SLOPE_BOUNDS: dict[str, tuple[float, float]] = {
+    "slope_thigh_gain": (-1.0, 2.0),
+    "slope_trunk_gain": (-1.0, 3.0),
+    "slope_pushoff_gain": (-1.0, 4.0),
+    "slope_pushoff_stiffness_gain": (-3.0, 8.0),
+    "slope_stance_knee_gain": (-2.0, 2.0),
+    "slope_swing_knee_gain": (-2.0, 4.0),
+    "slope_speed_gain": (-4.0, 4.0),
+    "initial_speed_mps": (1.0, 1.5),
+}
+DEFAULT_TUNING_SLOPES_DEG = (-8.0, -6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0, 8.0)
+_SLOPE_SPEED_MPS = 1.2  # m/s, the speed the slope objective prefers
+_MISSING_STRIDE_COST = 10.0
+_SLOPE_FALL_COST = 5.0
+
 
 class WalkScore(NamedTuple):
     """Outcome of one evaluation rollout."""
@@ -94,12 +124,15 @@ def evaluate_walk(
     speed_weight: float = 10.0,
     *,
     robustness: bool = False,
+    pushes: bool = False,
 ) -> WalkScore:
     """Walk ``duration_s`` on flat ground with ``config`` and score it (see module doc).
 
     With ``robustness``, two more short walks start with the initial speed off by
     :data:`ROBUSTNESS_FACTORS` from the walk's measured speed; each fall among them adds
-    :data:`ROBUSTNESS_FALL_COST`.
+    :data:`ROBUSTNESS_FALL_COST`. With ``pushes``, pushes of +-:data:`PUSH_TUNING_FORCE_N`
+    at :data:`ca_biped.stability.DEFAULT_PUSH_PHASES` each add :data:`PUSH_FALL_COST`
+    when not recovered from.
     """
     sim = Simulation()
     ctl = CAWalkingController(config)
@@ -134,6 +167,8 @@ def evaluate_walk(
                 trial = record_walk(Simulation(), CAWalkingController(start), ROBUSTNESS_DURATION_S)
                 if trial.fell:
                     cost += ROBUSTNESS_FALL_COST
+        if pushes:
+            cost += PUSH_FALL_COST * _push_failures(config)
     return WalkScore(
         cost,
         rec.fell,
@@ -147,12 +182,80 @@ def evaluate_walk(
     )
 
 
+class SlopeScore(NamedTuple):
+    """Outcome of :func:`evaluate_slopes`: the cost and, per slope, strides and speed."""
+
+    cost: float
+    slopes_deg: tuple[float, ...]
+    strides: tuple[int, ...]  # left strides walked on each slope
+    speeds_mps: tuple[float, ...]  # mean speed on each slope [m/s]; nan when too short
+
+
+def evaluate_slopes(
+    config: ControllerConfig,
+    slopes_deg: Sequence[float] = DEFAULT_TUNING_SLOPES_DEG,
+    strides: int = 20,
+) -> SlopeScore:
+    """Walk ``strides`` left strides from a start on each slope [deg] and score it (see the
+    module doc).
+
+    Raises:
+        ModelError: A slope is outside the model's valid range.
+    """
+    from ca_biped.model import ModelVariant
+    from ca_biped.stability import WalkerSpec, walk_strides
+
+    cost = 0.0
+    walked: list[int] = []
+    speeds: list[float] = []
+    for slope in slopes_deg:
+        walk = walk_strides(WalkerSpec(ModelVariant(slope_deg=float(slope)), config), strides)
+        cost += _MISSING_STRIDE_COST * (strides - walk.strides)
+        if not walk.walked:
+            cost += _SLOPE_FALL_COST
+        elif math.isfinite(walk.speed_mps):
+            cost += abs(walk.speed_mps - _SLOPE_SPEED_MPS)
+        walked.append(walk.strides)
+        speeds.append(walk.speed_mps)
+    return SlopeScore(
+        float(cost), tuple(float(s) for s in slopes_deg), tuple(walked), tuple(speeds)
+    )
+
+
 # The ankle is the hardest joint to make human-like (push-off); it weighs more.
 _JOINT_WEIGHTS = {"hip": 1.0, "knee": 1.0, "ankle": 1.5}
 # Robustness runs: initial speed errors of +-20 % (issue 4) must not make it fall.
 ROBUSTNESS_FACTORS = (0.8, 1.2)
 ROBUSTNESS_DURATION_S = 16.0
 ROBUSTNESS_FALL_COST = 200.0
+# Push runs: 0.2 s trunk pushes of this size [N], forward and backward.
+PUSH_TUNING_FORCE_N = 150.0
+PUSH_FALL_COST = 20.0
+_PUSH_SETTLE_STRIDES = 6
+_PUSH_RECOVERY_STRIDES = 4
+
+
+def _push_failures(config: ControllerConfig) -> int:
+    """Pushes of +-PUSH_TUNING_FORCE_N (at 8 points of the stride) not recovered from."""
+    from ca_biped.exceptions import SectionNotReachedError
+    from ca_biped.stability import DEFAULT_PUSH_PHASES, WalkerSpec, survives_push
+
+    spec = WalkerSpec(controller=config)
+    failures = 0
+    for force in (PUSH_TUNING_FORCE_N, -PUSH_TUNING_FORCE_N):
+        try:
+            survived = survives_push(
+                spec,
+                force,
+                DEFAULT_PUSH_PHASES,
+                settle_strides=_PUSH_SETTLE_STRIDES,
+                recovery_strides=_PUSH_RECOVERY_STRIDES,
+            )
+        except SectionNotReachedError:
+            survived = [False] * len(DEFAULT_PUSH_PHASES)
+        failures += survived.count(False)
+    return failures
+
 
 # Targets of issue 4 the cost pulls towards (human values).
 _HUMAN_SPEED_MPS = 1.3  # m/s
@@ -207,6 +310,8 @@ def bounds_around(
 
 def _start_value(config: ControllerConfig, name: str) -> float:
     value = getattr(config, name)
+    if value is None and name == "initial_speed_mps":
+        return config.initial_speed
     if value is None and name in ("kp_pushoff_ankle", "kd_pushoff_ankle"):
         return config.pushoff_ankle_gains[0 if name.startswith("kp") else 1]
     if value is None and name in ("kp_loading_knee", "kd_loading_knee"):
@@ -220,12 +325,16 @@ def _objective(
     names: tuple[str, ...],
     duration_s: float,
     robustness: bool,
+    slopes: tuple[tuple[float, ...], int] | None,
+    pushes: bool,
 ) -> float:
     try:
         cfg = _config_from_vector(base, names, x)
     except ValueError:
         return 2000.0
-    return evaluate_walk(cfg, duration_s, robustness=robustness).cost
+    if slopes is not None:
+        return evaluate_slopes(cfg, slopes[0], slopes[1]).cost
+    return evaluate_walk(cfg, duration_s, robustness=robustness, pushes=pushes).cost
 
 
 def tune_controller(
@@ -238,8 +347,11 @@ def tune_controller(
     workers: int = 1,
     bounds: dict[str, tuple[float, float]] | None = None,
     robustness: bool = True,
+    pushes: bool = False,
+    slopes_deg: Sequence[float] | None = None,
+    strides: int = 20,
     callback: Callable[[int, float, ControllerConfig], None] | None = None,
-) -> tuple[ControllerConfig, WalkScore]:
+) -> tuple[ControllerConfig, WalkScore | SlopeScore]:
     """Search the parameters in ``bounds`` (default :data:`TUNED_BOUNDS`) from ``base``.
 
     Args:
@@ -251,6 +363,11 @@ def tune_controller(
         workers: Parallel evaluation processes.
         bounds: Parameter ranges.
         robustness: Score the +-20 % initial-speed walks too (see :func:`evaluate_walk`).
+        pushes: Score the +-150 N push trials too (see :func:`evaluate_walk`).
+        slopes_deg: Use the slope objective (:func:`evaluate_slopes`) on these slopes [deg]
+            instead of the level-ground one; ``duration_s``, ``robustness`` and ``pushes``
+            then do not apply.
+        strides: Left strides per slope walk of the slope objective.
         callback: Called after each generation with (generation, best cost, best config).
 
     Returns:
@@ -258,7 +375,14 @@ def tune_controller(
     """
     from scipy.optimize import differential_evolution
 
-    space = bounds or TUNED_BOUNDS
+    slope_task = None
+    if slopes_deg is not None:
+        if not slopes_deg:
+            raise ValueError("slopes_deg must name at least one slope [deg]")
+        if isinstance(strides, bool) or not isinstance(strides, int) or strides < 4:
+            raise ValueError(f"strides must be an integer >= 4, got {strides!r}")
+        slope_task = (tuple(float(s) for s in slopes_deg), strides)
+    space = bounds or (SLOPE_BOUNDS if slope_task is not None else TUNED_BOUNDS)
     names = tuple(space)
     lo = np.array([space[n][0] for n in names])
     hi = np.array([space[n][1] for n in names])
@@ -274,7 +398,7 @@ def tune_controller(
     result = differential_evolution(
         _objective,
         list(zip(lo, hi, strict=True)),
-        args=(base, names, duration_s, robustness),
+        args=(base, names, duration_s, robustness, slope_task, pushes),
         x0=x0,
         maxiter=max_iterations,
         popsize=population,
@@ -287,7 +411,11 @@ def tune_controller(
         callback=report,
     )
     best = _config_from_vector(base, names, result.x)
-    score = evaluate_walk(best, duration_s, robustness=robustness)
+    score: WalkScore | SlopeScore
+    if slope_task is not None:
+        score = evaluate_slopes(best, *slope_task)
+    else:
+        score = evaluate_walk(best, duration_s, robustness=robustness, pushes=pushes)
     if not math.isfinite(score.cost):
         raise RuntimeError("tuning produced a non-finite cost")
     return best, score
