@@ -148,25 +148,35 @@ def test_restarts_from_a_snapshot_are_bit_identical() -> None:
 # ------------------------------------------------------------------ slopes
 
 
-@pytest.mark.parametrize("slope_deg", [-3.0])
+@pytest.mark.parametrize("slope_deg", [-3.0, 3.0])
 def test_slope_estimate_from_the_feet_follows_the_floor(slope_deg: float) -> None:
     """The estimate starts from the floor the walker stands on, then comes from the feet
-    in double support: a wrong value is corrected at the next double support."""
+    in double support: a wrong value set in single support is corrected at the next
+    double support."""
     sim = Simulation.from_file(variant=ModelVariant(slope_deg=slope_deg))
     controller = CAWalkingController(load_controller_config())
     controller.reset(sim, np.random.default_rng(0))
     assert controller.slope_estimate_rad == pytest.approx(math.radians(slope_deg), abs=1e-9)
-    controller._slope_rad = 0.0  # a wrong estimate that the steps must correct
-    record = record_walk(sim, controller, 4.0, reset=False)
+    record = record_walk(sim, controller, 3.0, reset=False)
     assert not record.fell, record.reason
-    assert math.degrees(controller.slope_estimate_rad) == pytest.approx(slope_deg, abs=0.6)
+    assert math.degrees(controller.slope_estimate_rad) == pytest.approx(slope_deg, abs=0.01)
+    n = controller.control_period_steps
+    while all(sim.foot_contacts().in_contact):  # on to single support
+        controller.update(sim)
+        sim.step(n)
+    controller._slope_rad = 0.0  # a wrong estimate that the feet must correct
+    while not all(sim.foot_contacts().in_contact):
+        controller.update(sim)
+        sim.step(n)
+    controller.update(sim)  # the first double-support tick
+    assert math.degrees(controller.slope_estimate_rad) == pytest.approx(slope_deg, abs=0.01)
 
 
 def test_slope_estimate_on_level_ground_stays_near_zero(
     long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
 ) -> None:
     _, controller, _ = long_walk
-    assert abs(math.degrees(controller.slope_estimate_rad)) < 0.6
+    assert abs(math.degrees(controller.slope_estimate_rad)) < 0.01
 
 
 def test_start_on_a_slope_turns_the_legs_with_the_floor() -> None:

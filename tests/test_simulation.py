@@ -83,11 +83,12 @@ def test_touching_sphere_centres_of_a_standing_walker() -> None:
     left, right = sim.touching_sphere_centres()
     assert left is not None and right is not None
     radius = float(sim.model.geom_size[sim.model.geom("left_heel").id, 0])
-    # Heel centres (the heel is reported when both spheres of a foot touch), one radius up,
-    # less the millimetre the soft contact sinks.
+    # Heel centres (the heel is reported when both spheres of a foot touch), raised by the
+    # millimetre or so the soft contact lets them sink: one radius above the floor.
     for centre, name in ((left, "left_heel"), (right, "right_heel")):
         assert centre[0] == pytest.approx(float(sim.data.geom(name).xpos[0]))
-        assert centre[1] == pytest.approx(radius, abs=2e-3)
+        assert float(sim.data.geom(name).xpos[2]) < radius - 1e-4  # it does sink
+        assert centre[1] == pytest.approx(radius, abs=1e-9)
     # In the air, no foot touches.
     sim.set_pose(np.zeros(6), base_z_m=2.0)
     assert sim.touching_sphere_centres() == (None, None)

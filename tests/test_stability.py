@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ca_biped.controller_config import load_controller_config
 from ca_biped.exceptions import (
     ConfigError,
     ModelError,
@@ -241,20 +242,21 @@ def test_empirical_floquet_recovers_a_known_linear_map() -> None:
 # ------------------------------------------------------------------ walking targets
 
 
-# Known shortfall (issue 8): the tuned default (no slope gains yet) falls on +4 deg.
-# strict=True makes this test fail as soon as the walker does walk it.
-_SLOPE_NOT_YET_WALKED = pytest.mark.xfail(
-    strict=True, reason="issue 8: the default controller does not walk +4 deg yet"
-)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("slope_deg", [-4.0, pytest.param(4.0, marks=_SLOPE_NOT_YET_WALKED)])
+@pytest.mark.parametrize("slope_deg", [-4.0, 4.0])
 def test_four_degree_slopes_are_walked_for_30_strides(slope_deg: float) -> None:
     walk = walk_strides(WalkerSpec(ModelVariant(slope_deg=slope_deg)), STRIDES)
     assert walk.walked, f"{slope_deg:+g} deg: {walk.strides} strides, then {walk.reason}"
     assert walk.strides == STRIDES
     assert walk.speed_mps > 0.3
+
+
+def test_without_its_slope_gains_the_walker_falls_uphill() -> None:
+    # The slope adaptation is what walks the slope above: zeroed, it falls within strides.
+    cfg = load_controller_config()
+    flat = cfg.replace(**{f: 0.0 for f in cfg.to_dict() if f.startswith("slope_")})
+    walk = walk_strides(WalkerSpec(ModelVariant(slope_deg=4.0), flat), STRIDES)
+    assert not walk.walked and walk.strides < 5, walk.reason
 
 
 @pytest.mark.slow

@@ -19,7 +19,8 @@ Each control tick:
 5. Slopes: in double support the floor's slope gamma is estimated from where the feet
    touch (:meth:`CAWalkingController._estimate_slope`), and the swing-thigh target, trunk
    lean, push-off ankle angle and stiffness, stance and swing knee targets and the target
-   speed shift by their ``slope_*`` gains times gamma.
+   speed shift by their ``slope_*`` gains times gamma (no effect on level ground, where
+   the estimate is zero to rounding).
 
 The PD laws run inside MuJoCo at the physics rate (the motors' affine bias, see
 :meth:`ca_biped.simulation.Simulation.set_pd_gains`); this class sets gains, targets and
@@ -55,12 +56,9 @@ __all__ = ["CAWalkingController"]
 _HIP, _KNEE, _ANKLE = 0, 1, 2
 _LR, _TST, _PSW, _ISW = 1, 3, 4, 5
 # Slope estimation: least horizontal distance between the touching feet [m], steepest
-# slope believed [rad], and the deadband [rad]: a measurement within 0.5 deg of the
-# estimate leaves it unchanged (the measurement wanders by a few tenths of a degree from
-# step to step with the soft contact's depth).
+# slope believed [rad].
 _MIN_STEP_M = 0.1
 _MAX_SLOPE_RAD = 0.35
-_SLOPE_DEADBAND_RAD = math.radians(0.5)
 
 
 class CAWalkingController:
@@ -359,10 +357,12 @@ class CAWalkingController:
         """Update the slope estimate in double support from where the feet touch.
 
         One contact sphere of each foot touches the floor and all spheres have one radius,
-        so the line through the two touching centres runs parallel to the floor: its angle
-        is the local slope (uphill +). Feet closer than :data:`_MIN_STEP_M`, a slope
-        steeper than :data:`_MAX_SLOPE_RAD` or one within :data:`_SLOPE_DEADBAND_RAD` of
-        the estimate give no update.
+        so the line through the two touching centres (corrected for the soft contact's
+        penetration, :meth:`~ca_biped.simulation.Simulation.touching_sphere_centres`) runs
+        parallel to the floor: its angle is the local slope (uphill +), what a rigid foot's
+        leg kinematics would measure. Feet closer than :data:`_MIN_STEP_M` or a slope
+        steeper than :data:`_MAX_SLOPE_RAD` give no update. The estimate is a function of
+        the current state, so a restart from a perturbed state re-derives it.
         """
         left, right = sim.touching_sphere_centres()
         if left is None or right is None:
@@ -372,7 +372,7 @@ class CAWalkingController:
         if dx < _MIN_STEP_M:
             return
         slope = math.atan2(front[1] - back[1], dx)
-        if abs(slope) <= _MAX_SLOPE_RAD and abs(slope - self._slope_rad) > _SLOPE_DEADBAND_RAD:
+        if abs(slope) <= _MAX_SLOPE_RAD:
             self._slope_rad = slope
             if self._cfg.slope_pushoff_stiffness_gain != 0.0:
                 self._gain_key = None  # the push-off stiffness depends on the slope

@@ -319,30 +319,35 @@ class Simulation:
     def touching_sphere_centres(
         self,
     ) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-        """For each foot (left, right), the centre (x, z) [m] of a contact sphere that
-        touches the floor (the heel if both do), world frame; None for a foot that does not.
+        """For each foot (left, right), where the centre (x, z) [m] of a contact sphere that
+        touches the floor (the heel if both do) would be without its contact penetration,
+        world frame; None for a foot that does not touch.
 
-        All contact spheres have one radius, so the centres of any two touching spheres lie
-        on a line parallel to the floor, up to their contact penetrations. Contacts and
-        positions are those of the last step's start, like every derived quantity.
+        All contact spheres have one radius, so any two of these points lie on a line
+        parallel to the floor (what slope estimation uses). Each centre is raised by its
+        penetration depth (MuJoCo's soft contact lets a sphere sink a few millimetres, more
+        under an impact than at lift-off; the vertical raise stands in for one along the
+        floor normal, which differs by a factor of 1/cos(slope)). Contacts and positions
+        are those of the last step's start, like every derived quantity (module note).
         """
         d = self._data
         floor = self._floor_id
         spheres = self._sphere_list
-        touching = [False, False, False, False]
+        depth = [math.inf, math.inf, math.inf, math.inf]
         for i in range(d.ncon):
             c = d.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
             other = g2 if g1 == floor else g1 if g2 == floor else -1
             if other in spheres:
-                touching[spheres.index(other)] = True
+                k = spheres.index(other)
+                depth[k] = min(depth[k], float(c.dist))
         xpos = d.geom_xpos
         out: list[tuple[float, float] | None] = [None, None]
         for leg in (0, 1):
             for k in (2 * leg, 2 * leg + 1):
-                if touching[k]:
+                if depth[k] <= 0.0:
                     p = xpos[spheres[k]]
-                    out[leg] = (float(p[0]), float(p[2]))
+                    out[leg] = (float(p[0]), float(p[2]) - depth[k])
                     break
         return out[0], out[1]
 
