@@ -59,10 +59,9 @@ def test_slope_terms_are_searched_and_do_nothing_on_level_ground() -> None:
     zeroed = cfg.replace(**{n: 0.0 for n in SLOPE_BOUNDS if n.startswith("slope_")})
     a = evaluate_walk(cfg, duration_s=6.0)
     b = evaluate_walk(zeroed, duration_s=6.0)
-    # The level-ground slope estimate is not exactly zero (a fraction of a millimetre of
-    # heel height between steps), so the two are close rather than identical.
-    assert a.cost == pytest.approx(b.cost, abs=0.5)
-    assert a.distance_m == pytest.approx(b.distance_m, abs=0.05)
+    # The level-ground slope estimate is zero (to rounding), so the walks agree.
+    assert a.cost == pytest.approx(b.cost, rel=1e-9)
+    assert a.distance_m == pytest.approx(b.distance_m, rel=1e-9)
 
 
 def test_bounds_around_clip_to_the_ranges() -> None:

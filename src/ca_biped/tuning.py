@@ -24,8 +24,8 @@ Slope objective (:func:`evaluate_slopes`, ``slopes_deg`` given): the walker star
 slope of a set and walks up to ``strides`` left strides (:func:`ca_biped.stability.walk_strides`);
 the cost is the sum over slopes of 10 per stride missing plus, for a completed walk, the
 distance of its speed from 1.2 m/s [m/s], or 5 for a fall. It tunes the slope-adaptation
-terms (:data:`SLOPE_BOUNDS`), which do nothing on level ground, so the level gait and its
-score stay as they were.
+terms, which do nothing on level ground, and the initial speed, which changes only the
+start (:data:`SLOPE_BOUNDS`): the level gait's limit cycle stays as it was.
 """
 
 from __future__ import annotations
