@@ -372,7 +372,7 @@ class CAWalkingController:
         if dx < _MIN_STEP_M:
             return
         slope = math.atan2(front[1] - back[1], dx)
-        if abs(slope) <= _MAX_SLOPE_RAD:
+        if abs(slope) <= _MAX_SLOPE_RAD and slope != self._slope_rad:
             self._slope_rad = slope
             if self._cfg.slope_pushoff_stiffness_gain != 0.0:
                 self._gain_key = None  # the push-off stiffness depends on the slope
