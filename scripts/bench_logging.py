@@ -22,9 +22,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from ca_biped.control_interface import GaitController
-from ca_biped.log_reader import load_log
-from ca_biped.rollout import RolloutOptions, make_controller, run_rollout
+from ca_biped.control.interface import GaitController
+from ca_biped.logs.reader import load_log
+from ca_biped.run.rollout import RolloutOptions, make_controller, run_rollout
 
 MAX_OVERHEAD = 0.25
 MAX_MB_PER_MIN = 5.0
@@ -32,7 +32,7 @@ MAX_MB_PER_MIN = 5.0
 
 def _controller(name: str, options: RolloutOptions) -> GaitController:
     if name == "walking":
-        from ca_biped.controller import CAWalkingController
+        from ca_biped.control.walking import CAWalkingController
 
         return CAWalkingController()
     return make_controller(options)

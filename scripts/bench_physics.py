@@ -21,8 +21,8 @@ import time
 
 import mujoco
 
-from ca_biped.bench import bare_steps_per_s, closed_loop_steps_per_s, machine_info
-from ca_biped.model import build_model
+from ca_biped.sim.model import build_model
+from ca_biped.studies.bench import bare_steps_per_s, closed_loop_steps_per_s, machine_info
 
 
 def python_loop_steps_per_s(steps: int) -> float:

@@ -2,7 +2,7 @@
 """Regenerate ``src/ca_biped/data/reference_fits.json`` from the shipped Schwartz (2008) table.
 
 Fits a C1-continuous quintic per Perry sub-phase for hip, knee and ankle of every speed
-class (see ``ca_biped.reference``) and prints the fit's RMSE against the table [deg].
+class (see ``ca_biped.control.reference``) and prints the fit's RMSE against the table [deg].
 
 Usage: ``python scripts/fit_reference.py``
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ca_biped.reference import (
+from ca_biped.control.reference import (
     JOINTS,
     SPEED_CLASSES,
     load_normative,

@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ca_biped.controller import CAWalkingController
-from ca_biped.controller_config import ControllerConfig, load_controller_config
-from ca_biped.gait_events import detect_gait_events
-from ca_biped.gait_metrics import EVENT_DEBOUNCE_S, compute_gait_metrics
-from ca_biped.recording import WalkRecord, record_walk
-from ca_biped.simulation import Simulation
+from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.analysis.gait_metrics import compute_gait_metrics
+from ca_biped.control.config import ControllerConfig, load_controller_config
+from ca_biped.control.walking import CAWalkingController
+from ca_biped.run.recorder import WalkRecord, record_walk
+from ca_biped.sim.simulation import Simulation
 
 RECOVERY_TOLERANCE = 0.05  # within 5 % of the cycle's speed
 RECOVERY_HOLD_STRIDES = 3  # ... and staying there this many strides
@@ -36,9 +36,7 @@ def per_stride_speed(rec: WalkRecord) -> tuple[np.ndarray, np.ndarray]:
     The walk starts at a left heel strike (t = 0), so the first stride runs from t = 0 to
     the first detected left heel strike.
     """
-    hs = detect_gait_events(
-        rec.time_s, rec.foot_normal_n[:, 0], min_duration_s=EVENT_DEBOUNCE_S
-    ).heel_strikes_s
+    hs = detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0]).heel_strikes_s
     hs = np.concatenate([[0.0], hs])
     x = np.interp(hs, rec.time_s, rec.base[:, 0], left=float(rec.base[0, 0]))
     return hs, np.diff(x) / np.diff(hs)

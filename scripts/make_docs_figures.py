@@ -3,7 +3,7 @@
 
 Runs the default rollout (the walking controller, seed 0, flat ground, ``Free`` speed
 class) for 60 s into a temporary directory, then draws the hip/knee phase portraits and
-the comparison with the human reference from its log (:mod:`ca_biped.plots`), and prints
+the comparison with the human reference from its log (:mod:`ca_biped.figures.plots`), and prints
 the error-analysis table. One command, from the repository root::
 
     .venv/bin/python scripts/make_docs_figures.py
@@ -20,8 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ca_biped.log_reader import load_log
-from ca_biped.plots import (
+from ca_biped.figures.plots import (
     DEFAULT_DPI,
     analyse_errors,
     format_error_table,
@@ -29,7 +28,8 @@ from ca_biped.plots import (
     plot_phase_portraits,
     save_figure,
 )
-from ca_biped.rollout import RolloutOptions, run_rollout
+from ca_biped.logs.reader import load_log
+from ca_biped.run.rollout import RolloutOptions, run_rollout
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from ca_biped.model import build_model
+from ca_biped.sim.model import build_model
 
 
 @pytest.fixture(scope="session")

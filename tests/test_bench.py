@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from ca_biped.cli import main
+from ca_biped.cli.main import main
 
 
 def test_quick_bench_produces_every_figure(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

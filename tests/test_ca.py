@@ -1,4 +1,4 @@
-"""Tests of the pure cellular-automaton engine (ca_biped.ca)."""
+"""Tests of the pure cellular-automaton engine (ca_biped.ca.rules)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from ca_biped.ca import (
+from ca_biped.ca.rules import (
     EIGHT_STATE,
     PERRY_BOUNDARIES_PCT,
     RULES,
@@ -389,9 +389,9 @@ def test_modules_do_not_import_mujoco_or_numpy() -> None:
     code = textwrap.dedent(
         """
         import sys, types
-        import ca_biped.ca, ca_biped.scheduler
+        import ca_biped.ca.rules, ca_biped.ca.scheduler
         assert "mujoco" not in sys.modules, "mujoco imported"
-        for mod in (ca_biped.ca, ca_biped.scheduler):
+        for mod in (ca_biped.ca.rules, ca_biped.ca.scheduler):
             for value in vars(mod).values():
                 name = getattr(value, "__module__", None) or getattr(value, "__name__", "")
                 if isinstance(value, types.ModuleType):

@@ -1,5 +1,5 @@
-"""Tests of the phase data set (ca_biped.phase_dataset), the classification protocol and
-report (ca_biped.classify), and the ``ca-biped classify`` / ``ca-biped dataset`` commands.
+"""Tests of the phase data set (ca_biped.analysis.dataset), the classification protocol and
+report (ca_biped.analysis.classify), and the ``ca-biped classify`` / ``ca-biped dataset`` commands.
 
 A module fixture runs four short rollouts through ``ca-biped dataset`` (two processes);
 everything else reads those logs.
@@ -23,7 +23,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.writer import Writer
 
-from ca_biped.classify import (
+from ca_biped.analysis.classify import (
     CLASSIFIERS,
     REPORT_NAME,
     ClassificationResult,
@@ -35,13 +35,7 @@ from ca_biped.classify import (
     score_labels,
     select_elm_hyperparameters,
 )
-from ca_biped.cli import main
-from ca_biped.exceptions import ConfigError, LogFormatError, NotEnoughDataError
-from ca_biped.gait_events import detect_gait_events
-from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
-from ca_biped.log_reader import load_log
-from ca_biped.mcap_log import PROFILE, TOPIC_ROBOT_STATE
-from ca_biped.phase_dataset import (
+from ca_biped.analysis.dataset import (
     MANIFEST_NAME,
     PhaseDataset,
     PhaseDataWarning,
@@ -49,6 +43,11 @@ from ca_biped.phase_dataset import (
     group_k_fold,
     plan_training_set,
 )
+from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.cli.main import main
+from ca_biped.exceptions import ConfigError, LogFormatError, NotEnoughDataError
+from ca_biped.logs.reader import load_log
+from ca_biped.logs.writer import PROFILE, TOPIC_ROBOT_STATE
 
 ROOT = Path(__file__).resolve().parents[1]
 # A grid and settings small enough for the 2-core test machine.
@@ -178,9 +177,7 @@ def test_event_labels_put_each_heel_strike_at_phase_zero(
     for g, path in enumerate(logs):
         log = load_log(path)
         for leg in range(2):
-            events = detect_gait_events(
-                log.time_s, log.foot_normal_force[:, leg], min_duration_s=EVENT_DEBOUNCE_S
-            )
+            events = detect_gait_events(log.time_s, log.foot_normal_force[:, leg])
             rows = (dataset.group == g) & (dataset.leg == leg)
             time, labels = dataset.time_s[rows], dataset.event_label[rows]
             strikes = events.heel_strikes_s
@@ -317,7 +314,7 @@ def test_folds_hold_out_whole_rollouts(result: ClassificationResult) -> None:
 def test_the_hyper_parameter_search_sees_training_rollouts_only(
     dataset: PhaseDataset, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import ca_biped.classify as classify
+    import ca_biped.analysis.classify as classify
 
     seen: list[set[int]] = []
     original = classify.select_elm_hyperparameters

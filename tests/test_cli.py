@@ -1,4 +1,4 @@
-"""Tests of the ``ca-biped`` command line (ca_biped.cli) and scripts/rollout.py."""
+"""Tests of the ``ca-biped`` command line (ca_biped.cli.main) and scripts/rollout.py."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from ca_biped.cli import SUBCOMMANDS, _ProgressBar, default_log_path, main
-from ca_biped.log_reader import load_log
+from ca_biped.cli.main import SUBCOMMANDS, _ProgressBar, default_log_path, main
+from ca_biped.logs.reader import load_log
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -173,7 +173,16 @@ def test_a_signal_ends_the_rollout_cleanly(tmp_path: Path, sig: signal.Signals) 
     out = tmp_path / "sig.mcap"
     active = tmp_path / "sig.mcap.active"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ca_biped.cli", "rollout", "--duration", "60", "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "ca_biped.cli.main",
+            "rollout",
+            "--duration",
+            "60",
+            "--out",
+            str(out),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -9,14 +9,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from ca_biped.ca import SubPhase, contralateral
-from ca_biped.controller import CAWalkingController
-from ca_biped.controller_config import load_controller_config
-from ca_biped.gait_events import detect_gait_events
-from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
-from ca_biped.model import ModelVariant
-from ca_biped.recording import WalkRecord, record_walk
-from ca_biped.simulation import Simulation
+from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.ca.rules import SubPhase, contralateral
+from ca_biped.control.config import load_controller_config
+from ca_biped.control.walking import CAWalkingController
+from ca_biped.run.recorder import WalkRecord, record_walk
+from ca_biped.sim.model import ModelVariant
+from ca_biped.sim.simulation import Simulation
 
 STRIDES = 100
 
@@ -51,7 +50,7 @@ def test_default_controller_walks_100_strides(
 ) -> None:
     _, _, rec = long_walk
     assert not rec.fell, rec.reason
-    left = detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0], min_duration_s=EVENT_DEBOUNCE_S)
+    left = detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0])
     assert len(left.heel_strikes_s) - 1 >= STRIDES
     # It walks forward, not in place: at least 0.5 m per stride on average.
     assert rec.base[-1, 0] - rec.base[0, 0] > 0.5 * STRIDES
@@ -70,10 +69,7 @@ def test_force_heel_strikes_alternate_between_legs(
     long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
 ) -> None:
     _, _, rec = long_walk
-    events = [
-        detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg], min_duration_s=EVENT_DEBOUNCE_S)
-        for leg in (0, 1)
-    ]
+    events = [detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg]) for leg in (0, 1)]
     times = np.concatenate([e.heel_strikes_s for e in events])
     legs = np.concatenate([np.full(len(e.heel_strikes_s), i) for i, e in enumerate(events)])
     order = legs[np.argsort(times)]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from ca_biped.controller_config import (
+from ca_biped.control.config import (
     ControllerConfig,
     load_controller_config,
     save_controller_config,

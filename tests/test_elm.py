@@ -1,4 +1,4 @@
-"""Tests of ca_biped.elm: the ELM estimators and the least-squares baseline."""
+"""Tests of ca_biped.analysis.elm: the ELM estimators and the least-squares baseline."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from ca_biped.elm import (
+from ca_biped.analysis.elm import (
     ACTIVATIONS,
     DataConversionWarning,
     ELMClassifier,
@@ -387,7 +387,7 @@ def test_module_works_without_sklearn() -> None:
         import sys
         sys.modules["sklearn"] = None  # makes any `import sklearn...` fail
         import numpy as np
-        from ca_biped import elm
+        from ca_biped.analysis import elm
         X = np.random.default_rng(0).normal(size=(30, 2))
         y = (X[:, 0] > 0).astype(int)
         model = elm.ELMClassifier(n_hidden=20, random_state=0).fit(X, y)

@@ -1,4 +1,4 @@
-"""Tests of the generic return-map / Floquet machinery (ca_biped.floquet).
+"""Tests of the generic return-map / Floquet machinery (ca_biped.analysis.floquet).
 
 The key validation runs the generic code path on Garcia's simplest walker
 (Garcia, Chatterjee, Ruina & Coleman 1998) and compares with the published
@@ -23,8 +23,7 @@ from support.simplest_walker import (
     SimplestWalker,
 )
 
-from ca_biped.exceptions import CaBipedError, ConfigError, SectionNotReachedError
-from ca_biped.floquet import (
+from ca_biped.analysis.floquet import (
     estimate_floquet,
     find_fixed_point,
     floquet_analysis,
@@ -32,6 +31,7 @@ from ca_biped.floquet import (
     gait_sensitivity_norm,
     jacobian_central_difference,
 )
+from ca_biped.exceptions import CaBipedError, ConfigError, SectionNotReachedError
 
 # Tolerance on |P(x) - x| for the walker's fixed point [rad, rad/s]. The integrator
 # runs at rtol = atol = 1e-12, so the map itself is good to ~1e-12.

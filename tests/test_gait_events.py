@@ -1,4 +1,4 @@
-"""Tests of ca_biped.gait_events on synthetic force traces with known contact times."""
+"""Tests of ca_biped.analysis.gait_events on synthetic force traces with known contact times."""
 
 from __future__ import annotations
 
@@ -11,8 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from ca_biped.exceptions import NotEnoughDataError
-from ca_biped.gait_events import (
+from ca_biped.analysis.gait_events import (
     DEFAULT_THRESHOLD_N,
     PERRY_BOUNDARIES_PCT,
     GaitEvents,
@@ -22,6 +21,7 @@ from ca_biped.gait_events import (
     label_perry_phases,
     stride_table,
 )
+from ca_biped.exceptions import NotEnoughDataError
 
 SAMPLE_PERIOD_S = 1e-3  # 1 kHz, the simulation's rate
 STRIDE_S = 1.1

@@ -1,4 +1,4 @@
-"""Tests of the log loader (ca_biped.log_reader): exact round trip, salvage, bad input."""
+"""Tests of the log loader (ca_biped.logs.reader): exact round trip, salvage, bad input."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import Writer
 from support.fake_ca import SUB_PHASES, FakeCA
 
-from ca_biped.control_interface import ControllerTelemetry, PoseHoldController
+from ca_biped.control.interface import ControllerTelemetry, PoseHoldController
 from ca_biped.exceptions import LogFormatError
-from ca_biped.log_reader import (
+from ca_biped.logs.reader import (
     BASE_STATE_COLUMNS,
     NEEDED_TOPICS,
     SalvageWarning,
@@ -28,10 +28,10 @@ from ca_biped.log_reader import (
     load_log,
     read_attachment,
 )
-from ca_biped.mcap_log import PROFILE, RolloutLogWriter, active_path_for, encode_metadata
-from ca_biped.model import default_model_path
-from ca_biped.rollout import RolloutOptions, run_rollout
-from ca_biped.simulation import Push, Simulation
+from ca_biped.logs.writer import PROFILE, RolloutLogWriter, active_path_for, encode_metadata
+from ca_biped.run.rollout import RolloutOptions, run_rollout
+from ca_biped.sim.model import default_model_path
+from ca_biped.sim.simulation import Push, Simulation
 
 INTERVAL = 3  # control ticks per sample at the default 100 Hz request on a 250 Hz controller
 

@@ -8,7 +8,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
-from ca_biped.mcap_fast import FastMessageWriter, fast_path_available
+from ca_biped.logs.fast_writer import FastMessageWriter, fast_path_available
 
 
 def _write(cls: type[Writer], chunk_size: int) -> bytes:

@@ -1,4 +1,4 @@
-"""Tests of the MCAP writer (ca_biped.mcap_log) and the schemas (ca_biped.foxglove_schemas).
+"""Tests of the MCAP writer (ca_biped.logs.writer) and the schemas (ca_biped.logs.schemas).
 
 The file structure is checked with the ``mcap`` package's own reader, independently of
 ca_biped's loader; every message is validated against its JSON Schema with the tiny
@@ -20,18 +20,18 @@ import pytest
 from mcap.reader import make_reader
 from support.fake_ca import SUB_PHASES, FakeCA, FakeTransition
 
-from ca_biped import foxglove_schemas as S
-from ca_biped.control_interface import PoseHoldController
-from ca_biped.mcap_log import (
+from ca_biped.control.interface import PoseHoldController
+from ca_biped.logs import schemas as S
+from ca_biped.logs.writer import (
     PROFILE,
     TOPICS,
     RolloutLogWriter,
     active_path_for,
     encode_metadata,
 )
-from ca_biped.model import default_model_path, model_sha256
-from ca_biped.rollout import RolloutOptions, run_rollout
-from ca_biped.simulation import Simulation
+from ca_biped.run.rollout import RolloutOptions, run_rollout
+from ca_biped.sim.model import default_model_path, model_sha256
+from ca_biped.sim.simulation import Simulation
 
 NS_PER_STEP = 1_000_000
 

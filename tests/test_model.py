@@ -11,8 +11,8 @@ import pytest
 
 from ca_biped import constants as C
 from ca_biped.exceptions import ModelError
-from ca_biped.model import ModelVariant, build_model, default_model_path, model_sha256
-from ca_biped.simulation import Simulation
+from ca_biped.sim.model import ModelVariant, build_model, default_model_path, model_sha256
+from ca_biped.sim.simulation import Simulation
 
 H = C.BODY_HEIGHT_M
 M = C.BODY_MASS_KG

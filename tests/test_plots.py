@@ -1,4 +1,5 @@
-"""Tests of the offline figures (ca_biped.plots) and the plot/report commands (ca_biped.report)."""
+"""Tests of the offline figures (ca_biped.figures.plots) and the plot/report commands
+(ca_biped.figures.report)."""
 
 from __future__ import annotations
 
@@ -16,12 +17,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from ca_biped.cli import main
+from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.analysis.gait_metrics import CYCLE_PCT
+from ca_biped.cli.main import main
+from ca_biped.control.events import CONTACT_THRESHOLD_N
+from ca_biped.control.reference import JOINTS, load_normative
 from ca_biped.exceptions import NotEnoughDataError
-from ca_biped.gait_events import DEFAULT_THRESHOLD_N, detect_gait_events
-from ca_biped.gait_metrics import CYCLE_PCT, EVENT_DEBOUNCE_S
-from ca_biped.log_reader import RolloutLog, load_log
-from ca_biped.plots import (
+from ca_biped.figures.plots import (
     FIGURE_NAMES,
     SKIP_STRIDES,
     analyse_errors,
@@ -32,9 +34,9 @@ from ca_biped.plots import (
     save_figure,
     write_error_tables,
 )
-from ca_biped.reference import JOINTS, load_normative
-from ca_biped.rollout import RolloutOptions, run_rollout
-from ca_biped.simulation import Push
+from ca_biped.logs.reader import RolloutLog, load_log
+from ca_biped.run.rollout import RolloutOptions, run_rollout
+from ca_biped.sim.simulation import Push
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DPI = 150  # the lowest the module accepts: fast, still a real figure
@@ -168,9 +170,7 @@ def test_error_analysis_matches_an_independent_computation(
     pct = np.arange(0.0, 100.0 + 1e-9, 2.0)
     cycles = []
     for leg in (0, 1):
-        hs = detect_gait_events(
-            t, walk.foot_normal_force[:, leg], min_duration_s=EVENT_DEBOUNCE_S
-        ).heel_strikes_s[SKIP_STRIDES:]
+        hs = detect_gait_events(t, walk.foot_normal_force[:, leg]).heel_strikes_s[SKIP_STRIDES:]
         assert len(hs) >= 3
         for a, b in itertools.pairwise(hs):
             grid = a + (b - a) * pct / 100.0
@@ -216,7 +216,7 @@ def _synthetic_walk(heel_strikes: np.ndarray, stance_share: float = 0.6) -> tupl
     last = heel_strikes[-1]
     tail = t >= last - 0.2
     dist[tail] = np.maximum(dist[tail], t[tail] - last)
-    force = np.clip(DEFAULT_THRESHOLD_N + 4000.0 * dist, 0.0, 800.0)
+    force = np.clip(CONTACT_THRESHOLD_N + 4000.0 * dist, 0.0, 800.0)
     return t, force
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ca_biped.reference import (
+from ca_biped.control.reference import (
     JOINTS,
     SPEED_CLASSES,
     fit_reference,

@@ -1,4 +1,4 @@
-"""Tests of the rollout loop (ca_biped.rollout): options, outcomes, strides, determinism."""
+"""Tests of the rollout loop (ca_biped.run.rollout): options, outcomes, strides, determinism."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ca_biped.control_interface import ControllerTelemetry, GaitController, PoseHoldController
+from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.analysis.gait_metrics import EVENT_DEBOUNCE_S
+from ca_biped.control.interface import ControllerTelemetry, GaitController, PoseHoldController
 from ca_biped.exceptions import ConfigError
-from ca_biped.gait_events import detect_gait_events
-from ca_biped.gait_metrics import EVENT_DEBOUNCE_S
-from ca_biped.rollout import (
+from ca_biped.run.rollout import (
     HEEL_STRIKE_DEBOUNCE_S,
     TERMINATIONS,
     HeelStrikeDetector,
@@ -22,7 +22,7 @@ from ca_biped.rollout import (
     make_controller,
     run_rollout,
 )
-from ca_biped.simulation import Push, Simulation
+from ca_biped.sim.simulation import Push, Simulation
 
 DT = 0.001  # the model's physics step [s]
 
@@ -310,7 +310,7 @@ def test_duration_is_reached_exactly_when_not_a_multiple_of_the_period() -> None
 
 def _independent_strikes(rec: Recorder) -> tuple[list[float], list[float]]:
     """Left heel strikes from the recorded contact trace, by the offline event detector
-    (episode merging in ca_biped.gait_events), not by the rollout's incremental one."""
+    (episode merging in ca_biped.analysis.gait_events), not by the rollout's incremental one."""
     t = np.array(rec.steps) * DT
     contact = np.array(rec.left_contact, dtype=float)
     events = detect_gait_events(t, contact, threshold_n=0.5, min_duration_s=EVENT_DEBOUNCE_S)
@@ -331,7 +331,7 @@ def _independent_strikes(rec: Recorder) -> tuple[list[float], list[float]]:
 
 def test_strides_speed_and_cadence_of_a_walking_rollout() -> None:
     controller_module = pytest.importorskip(
-        "ca_biped.controller", reason="strides need the walking controller"
+        "ca_biped.control.walking", reason="strides need the walking controller"
     )
     rec = Recorder(controller_module.CAWalkingController())
     result = run_rollout(RolloutOptions(duration_s=5.0), rec)

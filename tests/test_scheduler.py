@@ -1,4 +1,4 @@
-"""Tests of the gait-phase scheduler (ca_biped.scheduler)."""
+"""Tests of the gait-phase scheduler (ca_biped.ca.scheduler)."""
 
 from __future__ import annotations
 
@@ -8,15 +8,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ca_biped.ca import EIGHT_STATE, PERRY_BOUNDARIES_PCT, SIX_STATE, GaitVariant, SubPhase
-from ca_biped.exceptions import ConfigError, TimeStampError
-from ca_biped.scheduler import (
+from ca_biped.ca.rules import EIGHT_STATE, PERRY_BOUNDARIES_PCT, SIX_STATE, GaitVariant, SubPhase
+from ca_biped.ca.scheduler import (
     LegTick,
     PhaseScheduler,
     SchedulerConfig,
     SchedulerTick,
     Transition,
 )
+from ca_biped.exceptions import ConfigError, TimeStampError
 
 NAMES8 = ["IC", "LR", "MSt", "TSt", "PSw", "ISw", "MSw", "TSw"]
 NO = (False, False)
@@ -529,7 +529,7 @@ def test_random_event_sequences_keep_the_invariants(
 
 def test_hold_stance_for_contralateral_strike() -> None:
     """With the option, pre-swing starts only at the other leg's heel strike (the rule)."""
-    from ca_biped.scheduler import PhaseScheduler, SchedulerConfig
+    from ca_biped.ca.scheduler import PhaseScheduler, SchedulerConfig
 
     sched = PhaseScheduler(SchedulerConfig(period_s=1.0, hold_stance_for_contralateral_strike=True))
     # Right starts in PSw at 50 %; let it swing (toe-off) and hold at the end of TSw.
@@ -556,8 +556,8 @@ def test_hold_stance_for_contralateral_strike() -> None:
 
 
 def test_hold_stance_flag_must_be_bool() -> None:
+    from ca_biped.ca.scheduler import SchedulerConfig
     from ca_biped.exceptions import ConfigError
-    from ca_biped.scheduler import SchedulerConfig
 
     with pytest.raises(ConfigError, match="hold_stance_for_contralateral_strike"):
         SchedulerConfig(hold_stance_for_contralateral_strike=1)  # type: ignore[arg-type]

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from ca_biped.control_interface import PoseHoldController
+from ca_biped.control.interface import PoseHoldController
 from ca_biped.exceptions import SimulationDivergedError
-from ca_biped.simulation import Push, Simulation
+from ca_biped.sim.simulation import Push, Simulation
 
 
 def _stand(sim: Simulation, seconds: float, push: Push | None = None) -> None:

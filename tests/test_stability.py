@@ -1,4 +1,4 @@
-"""Stability of the walking biped (ca_biped.stability, ca_biped.stability_cli).
+"""Stability of the walking biped (ca_biped.studies.stability, ca_biped.cli.stability).
 
 The generic Floquet machinery is validated on Garcia's simplest walker in test_floquet.py;
 these tests run the same code path on the MuJoCo biped with the shipped default controller.
@@ -16,16 +16,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ca_biped.controller_config import load_controller_config
+from ca_biped.analysis.floquet import FixedPointResult
+from ca_biped.control.config import load_controller_config
 from ca_biped.exceptions import (
     ConfigError,
     ModelError,
     NotEnoughDataError,
     SectionNotReachedError,
 )
-from ca_biped.floquet import FixedPointResult
-from ca_biped.model import ModelVariant
-from ca_biped.stability import (
+from ca_biped.sim.model import ModelVariant
+from ca_biped.studies.stability import (
     DEFAULT_PUSH_PHASES,
     SECTION_LABELS,
     FloquetEstimate,
@@ -109,7 +109,7 @@ def test_largest_floquet_multiplier_below_one_on_flat_ground(
 def test_consistent_jacobian_shares_the_floquet_code_path_where_nothing_switches(
     flat_floquet: FloquetEstimate,
 ) -> None:
-    central = flat_floquet.report.results[0].jacobian  # from ca_biped.floquet
+    central = flat_floquet.report.results[0].jacobian  # from ca_biped.analysis.floquet
     consistent = flat_floquet.consistent[0].jacobian
     smooth = [j for j in range(len(SECTION_LABELS)) if j not in flat_floquet.mode_switch_columns[0]]
     assert smooth, "every column straddles a switch"
@@ -291,7 +291,7 @@ def test_a_push_far_beyond_the_walker_is_not_survived() -> None:
 
 
 def test_command_writes_results_and_figures(tmp_path: Path) -> None:
-    from ca_biped.stability_cli import RESULTS_FILE, add_parser, run
+    from ca_biped.cli.stability import RESULTS_FILE, add_parser, run
 
     parser = argparse.ArgumentParser(prog="ca-biped")
     add_parser(parser.add_subparsers(dest="command"))
@@ -330,7 +330,7 @@ def test_command_writes_results_and_figures(tmp_path: Path) -> None:
 
 
 def test_command_rejects_bad_options(tmp_path: Path) -> None:
-    from ca_biped.stability_cli import add_arguments, run
+    from ca_biped.cli.stability import add_arguments, run
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from ca_biped import tuning_cli
-from ca_biped.controller_config import load_controller_config
+from ca_biped.cli import tune as tuning_cli
+from ca_biped.control.config import load_controller_config
 from ca_biped.exceptions import ModelError
-from ca_biped.tuning import (
+from ca_biped.studies.tuning import (
     SLOPE_BOUNDS,
     TUNED_BOUNDS,
     bounds_around,
@@ -145,7 +145,7 @@ def test_tune_command_writes_config_and_provenance(tmp_path: Path) -> None:
 
 
 def test_push_score_adds_a_fixed_cost_per_push_not_recovered() -> None:
-    from ca_biped.tuning import PUSH_FALL_COST, _push_failures
+    from ca_biped.studies.tuning import PUSH_FALL_COST, _push_failures
 
     cfg = load_controller_config()
     failures = _push_failures(cfg)

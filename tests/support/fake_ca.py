@@ -10,8 +10,8 @@ from __future__ import annotations
 import enum
 from typing import Any, NamedTuple
 
-from ca_biped.control_interface import ControllerTelemetry, LegPhase, PoseHoldController
-from ca_biped.simulation import Simulation
+from ca_biped.control.interface import ControllerTelemetry, LegPhase, PoseHoldController
+from ca_biped.sim.simulation import Simulation
 
 SUB_PHASES = ("IC", "LR", "MSt", "TSt", "PSw", "ISw", "MSw", "TSw")
 

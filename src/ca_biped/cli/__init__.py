@@ -1,0 +1,1 @@
+"""The ``ca-biped`` command: one module per command."""

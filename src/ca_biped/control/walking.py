@@ -1,0 +1,412 @@
+"""The walking controller: the CA scheduler picks each leg's sub-phase, joints track the
+human reference of that sub-phase with PD, and SIMBICON-style feedback keeps balance.
+
+Each control tick:
+
+1. Foot events from the contact sensing: a foot that touches down late in its cycle is a
+   heel strike, a foot that lifts off in pre-swing (or terminal stance) is a toe-off.
+2. The :class:`~ca_biped.ca.scheduler.PhaseScheduler` advances each leg's CA state by its clock
+   and the events, and gives the sub-phase and the phase-local time.
+3. Each joint's target is the sub-phase's fitted reference (:mod:`ca_biped.control.reference`).
+4. Balance, after Yin, Loken & van de Panne (2007), "SIMBICON: simple biped locomotion
+   control", ACM Trans. Graph. 26(3):
+   * the hip of the leg in IC..TSt (the "stance" leg: half a cycle from the other, by the
+     CA rule) regulates trunk pitch in the world frame; its torque is the trunk PD torque
+     minus the other hip's torque, since both hips act on the trunk;
+   * the other leg's thigh tracks its reference in the world frame, shifted in swing by
+     foot-placement feedback ``c_d * d + c_v * (v - v_target)`` (d: COM ahead of the stance
+     ankle [m], v: COM forward velocity [m/s]).
+5. Slopes: in double support the floor's slope gamma is estimated from where the feet
+   touch (:meth:`CAWalkingController._estimate_slope`), and the swing-thigh target, trunk
+   lean, push-off ankle angle and stiffness, stance and swing knee targets and the target
+   speed shift by their ``slope_*`` gains times gamma (no effect on level ground, where
+   the estimate is zero to rounding).
+
+The PD laws run inside MuJoCo at the physics rate (the motors' affine bias, see
+:meth:`ca_biped.sim.simulation.Simulation.set_pd_gains`); this class sets gains, targets and
+feed-forward torques once per control tick. For a servo with gains (kp, kd), target q*,
+target rate qd* and feed-forward tau_ff, the motor input is
+``ctrl = kp * q* + kd * qd* + tau_ff``, so the motor applies
+``kp (q* - q) + kd (qd* - qd) + tau_ff``, clamped to its torque limit.
+
+World-frame servo on a hip joint: with trunk pitch phi (forward lean +) and thigh angle
+alpha from the vertical (foot forward +), hip flexion is ``q = alpha + phi``. A thigh
+target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hip uses
+``phi = q - alpha_stance``: ``kp_t (phi* - phi) - kd_t phi_dot`` equals a servo on q with
+``q* = phi* + alpha_stance`` and ``qd* = alpha_dot_stance``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+import numpy as np
+
+from ca_biped.ca.rules import EIGHT_STATE
+from ca_biped.ca.scheduler import PhaseScheduler, SchedulerConfig, SchedulerTick
+from ca_biped.control.config import ControllerConfig, load_controller_config
+from ca_biped.control.interface import ControllerTelemetry, LegPhase
+from ca_biped.control.reference import ReferenceTrajectories, load_reference
+from ca_biped.sim.simulation import Simulation
+
+__all__ = ["CAWalkingController"]
+
+_HIP, _KNEE, _ANKLE = 0, 1, 2
+_LR, _TST, _PSW, _ISW = 1, 3, 4, 5
+# Slope estimation: least horizontal distance between the touching feet [m], steepest
+# slope believed [rad].
+_MIN_STEP_M = 0.1
+_MAX_SLOPE_RAD = 0.35
+
+
+class CAWalkingController:
+    """CA-scheduled, reference-tracking, SIMBICON-balanced walking controller.
+
+    Args:
+        config: Controller parameters; the shipped tuned default when None.
+    """
+
+    def __init__(self, config: ControllerConfig | None = None) -> None:
+        self._cfg = config if config is not None else load_controller_config()
+        cfg = self._cfg
+        self._ref: ReferenceTrajectories = load_reference(cfg.speed_class)
+        self._scheduler = PhaseScheduler(
+            SchedulerConfig(
+                period_s=cfg.period_s,
+                variant=EIGHT_STATE,
+                hold_stance_for_contralateral_strike=True,
+            )
+        )
+        self._trunk_target = cfg.trunk_pitch_rad
+        self._slope_rad = 0.0
+        self._inv_period = 1.0 / cfg.period_s
+        self._pelvis_tilt = self._ref.pelvis_tilt_rad
+        self._target = np.zeros(6)
+        self._error = np.zeros(6)
+        self._gain_key: tuple[int, int, int] | None = None
+        self._kp_list = [0.0] * 6
+        self._kd_list = [0.0] * 6
+        self._prev_contact = [True, True]
+        self._unloaded_ticks = [0, 0]
+        self._stance_leg = 0
+        self._tick: SchedulerTick | None = None
+        self._legs: tuple[LegPhase, LegPhase] | None = None
+
+    # ------------------------------------------------------------------ interface
+    @property
+    def config(self) -> ControllerConfig:
+        """The controller's parameters."""
+        return self._cfg
+
+    @property
+    def control_period_steps(self) -> int:
+        return self._cfg.control_period_steps
+
+    @property
+    def scheduler(self) -> PhaseScheduler:
+        """The CA phase scheduler (read its counters and ticks; do not drive it)."""
+        return self._scheduler
+
+    @property
+    def reference(self) -> ReferenceTrajectories:
+        """The reference trajectories tracked."""
+        return self._ref
+
+    @property
+    def slope_estimate_rad(self) -> float:
+        """The current estimate of the floor's slope [rad], uphill positive."""
+        return self._slope_rad
+
+    @property
+    def last_error(self) -> np.ndarray:
+        """Reference minus measured joint angles at the last update [rad] (live, no copy)."""
+        return self._error
+
+    def config_dict(self) -> dict[str, Any]:
+        return {"controller": "ca_walking", **self._cfg.to_dict()}
+
+    def pop_transitions(self) -> list[Any]:
+        return self._scheduler.pop_transitions()
+
+    def telemetry(self) -> ControllerTelemetry:
+        tick = self._tick
+        legs = None
+        if tick is not None:
+            legs = (
+                LegPhase(
+                    tick.left_code,
+                    tick.left_sub_phase,
+                    tick.left_predicted_code,
+                    tick.left_phase_fraction,
+                    tick.left_cycle_fraction,
+                ),
+                LegPhase(
+                    tick.right_code,
+                    tick.right_sub_phase,
+                    tick.right_predicted_code,
+                    tick.right_phase_fraction,
+                    tick.right_cycle_fraction,
+                ),
+            )
+        return ControllerTelemetry(self._target.copy(), self._error.copy(), legs)
+
+    # ------------------------------------------------------------------ snapshots
+    def snapshot(self) -> dict[str, Any]:
+        """Everything the controller remembers between ticks (a deep copy).
+
+        With :meth:`ca_biped.sim.simulation.Simulation.get_state` and the model's
+        ``actuator_biasprm`` (the PD gains live in the model, and the actuator forces that
+        ``set_state`` recomputes, which the next tick reads, depend on them) this makes a
+        rollout restartable from any tick, which the stability analysis needs.
+        """
+        return copy.deepcopy(
+            {
+                "scheduler": self._scheduler.snapshot(),
+                "tick": self._tick,
+                "prev_contact": self._prev_contact,
+                "unloaded_ticks": self._unloaded_ticks,
+                "stance_leg": self._stance_leg,
+                "slope_rad": self._slope_rad,
+                "target": self._target,
+                "error": self._error,
+            }
+        )
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Return to a :meth:`snapshot` (the snapshot itself is not consumed)."""
+        state = copy.deepcopy(snapshot)
+        self._scheduler.restore(state["scheduler"])
+        self._tick = state["tick"]
+        self._prev_contact = state["prev_contact"]
+        self._unloaded_ticks = state["unloaded_ticks"]
+        self._stance_leg = state["stance_leg"]
+        self._slope_rad = state["slope_rad"]
+        self._target = state["target"]
+        self._error = state["error"]
+        # The PD gains live in the model, not in the physics state: rewrite them at the
+        # next update.
+        self._gain_key = None
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, sim: Simulation, rng: np.random.Generator) -> None:
+        """Start mid-gait: left heel strike (IC), right at the start of pre-swing.
+
+        The joints take the reference angles and rates of those phases, the trunk its pitch
+        target, the hips the configured initial forward speed; the walker rests on its
+        lowest foot point. ``rng`` is accepted for the interface; the start is deterministic.
+        """
+        del rng
+        cfg = self._cfg
+        sim.reset()
+        tick = self._scheduler.reset(0.0, left_cycle_fraction=0.0)
+        q = np.zeros(6)
+        qd = np.zeros(6)
+        for leg, c in ((0, tick.left_cycle_fraction), (1, tick.right_cycle_fraction)):
+            angles, rates = self._ref.evaluate_cycle(np.array([c]))
+            q[3 * leg : 3 * leg + 3] = angles[:, 0]
+            # Human thigh angle in the world, seen from this model's trunk pitch.
+            q[3 * leg + _HIP] += self._trunk_target - self._ref.pelvis_tilt_rad
+            qd[3 * leg : 3 * leg + 3] = rates[:, 0] * self._inv_period
+        # The walker starts standing on the floor it is put on: the slope estimate starts
+        # from the floor's normal, the legs are turned with the floor (joint angles relative
+        # to it as on level ground; the trunk keeps its world-frame pitch) and the initial
+        # velocity is along the floor. From then on the estimate comes from the feet in
+        # double support (see _estimate_slope).
+        normal = sim.floor_normal()
+        gamma = math.atan2(-float(normal[0]), float(normal[2]))
+        self._slope_rad = gamma
+        q[_HIP] += gamma
+        q[3 + _HIP] += gamma
+        v0 = cfg.initial_speed
+        sim.set_pose(
+            q,
+            base_pitch_rad=self._trunk_target,
+            joint_velocities_radps=qd,
+            base_velocity=(v0 * math.cos(gamma), v0 * math.sin(gamma), 0.0),
+        )
+        self._prev_contact = [True, True]
+        self._unloaded_ticks = [0, 0]
+        self._stance_leg = 0
+        self._tick = tick
+        self._gain_key = None
+        self.update(sim)
+
+    # ------------------------------------------------------------------ control
+    def update(self, sim: Simulation) -> None:
+        """One control tick: events -> CA scheduler -> references -> servo commands.
+
+        Written in plain Python floats: at six joints, numpy's per-call overhead costs
+        more than the arithmetic.
+        """
+        cfg = self._cfg
+        left_fz, right_fz = sim.foot_normal_forces()
+        threshold = sim.contact_threshold_n
+        prev_tick = self._tick
+        assert prev_tick is not None, "reset() must be called before update()"
+        prev_contact = self._prev_contact
+        min_cycle = cfg.heel_strike_min_cycle
+        left_now = left_fz > threshold
+        right_now = right_fz > threshold
+        hs_l = left_now and not prev_contact[0] and prev_tick.left_cycle_fraction >= min_cycle
+        hs_r = right_now and not prev_contact[1] and prev_tick.right_cycle_fraction >= min_cycle
+        unloaded = self._unloaded_ticks
+        unloaded[0] = 0 if left_now else unloaded[0] + 1
+        unloaded[1] = 0 if right_now else unloaded[1] + 1
+        need = cfg.toe_off_ticks
+        to_l = unloaded[0] == need and (prev_tick.left_code & 7) == _PSW
+        to_r = unloaded[1] == need and (prev_tick.right_code & 7) == _PSW
+        prev_contact[0] = left_now
+        prev_contact[1] = right_now
+        tick = self._scheduler.update(sim.time_s, (hs_l, hs_r), (to_l, to_r))
+        self._tick = tick
+        if left_now and right_now:
+            self._estimate_slope(sim)
+        gamma = self._slope_rad
+
+        q = sim.joint_angles_view
+        qd = sim.joint_velocities_view
+        phi, phi_dot, vx = sim.base_pitch_rate_vx()
+
+        # Which leg is "stance" for trunk control: the one in IC..TSt.
+        left_sub = tick.left_code & 7
+        right_sub = tick.right_code & 7
+        if left_sub < _PSW <= right_sub:
+            stance = 0
+        elif right_sub < _PSW <= left_sub:
+            stance = 1
+        else:
+            stance = self._stance_leg
+        self._stance_leg = stance
+        swing = 1 - stance
+        subs = (left_sub, right_sub)
+
+        ev = self._ref.evaluate_floats
+        inv_period = self._inv_period
+        hl, kl, al, dhl, dkl, dal = ev(left_sub, tick.left_phase_fraction)
+        hr, kr, ar, dhr, dkr, dar = ev(right_sub, tick.right_phase_fraction)
+        target = [hl, kl, al, hr, kr, ar]
+        rate = [
+            dhl * inv_period,
+            dkl * inv_period,
+            dal * inv_period,
+            dhr * inv_period,
+            dkr * inv_period,
+            dar * inv_period,
+        ]
+        target_speed = cfg.target_speed_mps + cfg.slope_speed_gain * gamma
+        stance_knee_offset = cfg.stance_knee_offset_rad + cfg.slope_stance_knee_gain * gamma
+        swing_knee_offset = cfg.slope_swing_knee_gain * gamma
+        for leg in (0, 1):
+            sub = subs[leg]
+            i = 3 * leg
+            if sub > _PSW:
+                target[i + _ANKLE] += cfg.swing_ankle_offset_rad
+                target[i + _KNEE] += swing_knee_offset
+            elif sub >= _TST:
+                shortfall = target_speed - vx
+                push = cfg.pushoff_ankle_offset_rad - cfg.slope_pushoff_gain * gamma
+                if shortfall > 0.0:
+                    push -= cfg.pushoff_speed_gain * shortfall
+                target[i + _ANKLE] += push
+            if sub < _PSW:
+                target[i + _KNEE] += stance_knee_offset
+
+        # Swing (or pre-swing) hip: world-frame thigh target with foot-placement feedback.
+        j = 3 * swing + _HIP
+        # The data's hip flexion is against a pelvis tilted forward by pelvis_tilt_rad, so
+        # the human thigh's angle from the vertical is hip - tilt.
+        thigh_target = target[j] - self._pelvis_tilt + cfg.thigh_offset_rad
+        thigh_target += cfg.slope_thigh_gain * gamma
+        if subs[swing] >= _ISW:
+            d = sim.com_x() - sim.foot_x(stance)
+            # Trunk frame velocity stands in for the COM's: the trunk carries 68 % of the
+            # mass and reading it costs nothing.
+            thigh_target += cfg.c_d * d + cfg.c_v * (vx - target_speed)
+            thigh_target += cfg.swing_hip_offset_rad
+        target[j] = thigh_target + phi
+        rate[j] += phi_dot
+
+        # Stance hip: trunk pitch in the world frame, minus the swing hip's torque.
+        k = 3 * stance + _HIP
+        alpha = float(q[k]) - phi
+        target[k] = self._trunk_target + cfg.slope_trunk_gain * gamma + alpha
+        rate[k] = float(qd[k]) - phi_dot
+        ff_stance_hip = -sim.actuator_force(j)
+
+        # Gains change only when a leg changes between stance and swing or the stance leg
+        # swaps; rewrite the model's bias parameters only then.
+        key = (stance, _gain_class(left_sub), _gain_class(right_sub))
+        if key != self._gain_key:
+            self._gain_key = key
+            kp, kd = self._gains_for(stance, subs)
+            self._kp_list, self._kd_list = kp, kd
+            sim.set_pd_gains(kp, kd)
+        kp = self._kp_list
+        kd = self._kd_list
+        ctrl = [kp[i] * target[i] + kd[i] * rate[i] for i in range(6)]
+        ctrl[k] += ff_stance_hip
+        sim.set_ctrl(ctrl)
+        err = self._error
+        err[:] = target
+        err -= q
+        self._target[:] = target
+
+    def _estimate_slope(self, sim: Simulation) -> None:
+        """Update the slope estimate in double support from where the feet touch.
+
+        One contact sphere of each foot touches the floor and all spheres have one radius,
+        so the line through the two touching centres (corrected for the soft contact's
+        penetration, :meth:`~ca_biped.sim.simulation.Simulation.touching_sphere_centres`) runs
+        parallel to the floor: its angle is the local slope (uphill +), what a rigid foot's
+        leg kinematics would measure. Feet closer than :data:`_MIN_STEP_M` or a slope
+        steeper than :data:`_MAX_SLOPE_RAD` give no update. The estimate is a function of
+        the current state, so a restart from a perturbed state re-derives it.
+        """
+        left, right = sim.touching_sphere_centres()
+        if left is None or right is None:
+            return
+        back, front = (left, right) if left[0] <= right[0] else (right, left)
+        dx = front[0] - back[0]
+        if dx < _MIN_STEP_M:
+            return
+        slope = math.atan2(front[1] - back[1], dx)
+        if abs(slope) <= _MAX_SLOPE_RAD and slope != self._slope_rad:
+            self._slope_rad = slope
+            if self._cfg.slope_pushoff_stiffness_gain != 0.0:
+                self._gain_key = None  # the push-off stiffness depends on the slope
+
+    def _gains_for(self, stance: int, subs: tuple[int, int]) -> tuple[list[float], list[float]]:
+        cfg = self._cfg
+        kp = [0.0] * 6
+        kd = [0.0] * 6
+        for leg in (0, 1):
+            i = 3 * leg
+            if subs[leg] <= _PSW:
+                if subs[leg] <= _LR:
+                    kp[i + _KNEE], kd[i + _KNEE] = cfg.loading_knee_gains
+                else:
+                    kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_stance_knee, cfg.kd_stance_knee
+                if subs[leg] >= _TST:
+                    kp_push, kd_push = cfg.pushoff_ankle_gains
+                    scale = max(0.0, 1.0 + cfg.slope_pushoff_stiffness_gain * self._slope_rad)
+                    kp[i + _ANKLE], kd[i + _ANKLE] = kp_push * scale, kd_push
+                else:
+                    kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_stance_ankle, cfg.kd_stance_ankle
+            else:
+                kp[i + _KNEE], kd[i + _KNEE] = cfg.kp_swing_knee, cfg.kd_swing_knee
+                kp[i + _ANKLE], kd[i + _ANKLE] = cfg.kp_swing_ankle, cfg.kd_swing_ankle
+        kp[3 * stance + _HIP], kd[3 * stance + _HIP] = cfg.kp_trunk, cfg.kd_trunk
+        swing = 1 - stance
+        kp[3 * swing + _HIP], kd[3 * swing + _HIP] = cfg.kp_swing_hip, cfg.kd_swing_hip
+        return kp, kd
+
+
+def _gain_class(sub_phase: int) -> int:
+    """0: IC and LR (loading knee), 1: MSt, 2: TSt and PSw (push-off ankle), 3: swing."""
+    if sub_phase <= _LR:
+        return 0
+    if sub_phase < _TST:
+        return 1
+    return 2 if sub_phase <= _PSW else 3

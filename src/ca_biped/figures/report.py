@@ -1,0 +1,501 @@
+"""The ``ca-biped plot`` and ``ca-biped report`` commands: figures and a report page.
+
+``plot`` draws every figure of :mod:`ca_biped.figures.plots` for one log into a directory.
+``report`` does that for each of several logs (one sub-directory each) and writes one
+Markdown page, ``report.md``, and the same content as a self-contained ``report.html``,
+showing the figures with the run metadata, the gait measures and the error-analysis
+table. Neither needs a display.
+
+Figures that cannot be drawn (a log too short for a stride, a fall before the gait
+settled, missing data) are skipped with the reason on stderr and in the report. Exit
+status: 0 when at least one figure was drawn from every log; 2 (one line on stderr, no
+traceback) when a file is not a readable rollout log or gives no figure at all.
+
+This module imports matplotlib only when a command runs, so registering the commands
+costs ``ca-biped`` nothing at start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import html
+import math
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Final, NamedTuple
+
+from ca_biped.exceptions import LogFormatError
+
+if TYPE_CHECKING:
+    from ca_biped.figures.plots import PlotResult
+
+__all__ = [
+    "LogReport",
+    "ReportFiles",
+    "add_plot_arguments",
+    "add_report_arguments",
+    "build_report",
+    "render_html",
+    "render_markdown",
+    "run_plot",
+    "run_report",
+]
+
+_FORMATS: Final = ("png", "svg", "pdf")  # = plots.FORMATS, repeated to avoid the import
+_DEFAULT_DPI: Final = 200
+_EXIT_OK: Final = 0
+_EXIT_ERROR: Final = 2  # as ca_biped.cli.main.EXIT_ERROR
+_WEB_FORMATS: Final = ("png", "svg")  # formats a browser shows inline
+
+_CAPTIONS: Final = {
+    "phase_portrait": (
+        "Hip and knee phase portraits (cf. paper Fig. 6): every stride, coloured by CA "
+        "sub-phase; the first strides grey; the mean limit cycle in black."
+    ),
+    "stick_diagram": (
+        "Stick diagram (cf. paper Fig. 3) from the logged qpos by MuJoCo forward "
+        "kinematics; bands: each leg's CA sub-phase along the walk."
+    ),
+    "human_comparison": (
+        "Joint angles over the normalised gait cycle (cf. paper Fig. 5): simulation "
+        "mean ± 1 SD over strides against the human mean ± 1 SD."
+    ),
+    "error_analysis": "Error analysis (cf. paper Section 4): RMSE, MAE, Pearson r, Spearman rho.",
+    "ca_timeline": (
+        "CA states over time (cf. paper Figs. 1 and 4): transition causes as markers, "
+        "prediction mismatches in red."
+    ),
+}
+_TITLES: Final = {
+    "phase_portrait": "Phase portraits",
+    "stick_diagram": "Stick diagram",
+    "human_comparison": "Comparison with human data",
+    "error_analysis": "Error analysis (chart)",
+    "ca_timeline": "CA timeline",
+}
+
+
+# ----------------------------------------------------------------------------- arguments
+
+
+def _add_output_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--format",
+        dest="formats",
+        action="extend",
+        nargs="+",
+        choices=_FORMATS,
+        metavar="FMT",
+        help="figure format(s): png, svg, pdf (default png; several allowed)",
+    )
+    p.add_argument(
+        "--dpi",
+        type=int,
+        default=_DEFAULT_DPI,
+        help=f"raster resolution [dots per inch], 150-1200 (default {_DEFAULT_DPI})",
+    )
+
+
+def add_plot_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``ca-biped plot LOG --out DIR [--format ...] [--dpi N]``."""
+    p.add_argument("log", type=Path, metavar="LOG", help="rollout log (*.mcap or *.mcap.active)")
+    _add_output_arguments(p)
+
+
+def add_report_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``ca-biped report LOGS... --out DIR [--format ...] [--title T]``."""
+    p.add_argument("logs", type=Path, nargs="+", metavar="LOG", help="rollout logs")
+    _add_output_arguments(p)
+    p.add_argument("--title", default="ca-biped rollout report", help="title of the page")
+
+
+def _formats(args: argparse.Namespace) -> tuple[str, ...]:
+    return tuple(dict.fromkeys(args.formats or ["png"]))
+
+
+def _err(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+# ----------------------------------------------------------------------------- plot
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    """Run ``ca-biped plot``: all figures of one log; prints the error table."""
+    from ca_biped.figures.plots import format_error_table, plot_log
+
+    skipped: list[str] = []
+    result = plot_log(args.log, args.out, _formats(args), args.dpi, report=skipped.append)
+    if result.n_drawn == 0:
+        _err(f"ca-biped plot: error: no figure could be drawn from {args.log}: {_why(result)}")
+        return _EXIT_ERROR
+    for note in result.notes:
+        _err(f"ca-biped plot: note: {note}")
+    for line in skipped:
+        _err(f"ca-biped plot: {line}")
+    for name, files in result.figures.items():
+        print(f"{name}: {', '.join(str(f) for f in files)}")
+    if result.error_analysis is not None:
+        print(format_error_table(result.error_analysis))
+        print(f"tables: {', '.join(str(t) for t in result.tables)}")
+    print(
+        f"{result.n_drawn} of {result.n_drawn + len(result.skipped)} figures drawn into {args.out}"
+    )
+    return _EXIT_OK
+
+
+def _why(result: PlotResult) -> str:
+    """The skip reasons, each once, with the figures it applies to."""
+    by_reason: dict[str, list[str]] = {}
+    for name, reason in result.skipped.items():
+        by_reason.setdefault(reason, []).append(name)
+    return "; ".join(f"{reason} ({', '.join(names)})" for reason, names in by_reason.items())
+
+
+# ----------------------------------------------------------------------------- report
+
+
+class LogReport(NamedTuple):
+    """One log's part of the report."""
+
+    log_path: Path
+    out_dir: Path  # the log's figure directory
+    result: PlotResult | None  # None when the file could not be read
+    error: str  # why it could not be read (or gave no figure), else ""
+
+
+class ReportFiles(NamedTuple):
+    """Files written by :func:`build_report`."""
+
+    markdown: Path
+    html: Path
+    logs: tuple[LogReport, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when every log gave at least one figure."""
+        return all(r.result is not None and r.result.n_drawn > 0 for r in self.logs)
+
+
+def _log_stem(path: Path) -> str:
+    name = path.name
+    for suffix in (".mcap.active", ".mcap"):
+        if name.endswith(suffix):
+            return name[: -len(suffix)] or "log"
+    return path.stem or "log"
+
+
+def build_report(
+    log_paths: Sequence[str | Path],
+    out_dir: str | Path,
+    formats: Sequence[str] = ("png",),
+    dpi: int = _DEFAULT_DPI,
+    title: str = "ca-biped rollout report",
+    report: Callable[[str], None] | None = None,
+) -> ReportFiles:
+    """Draw the figures of each log into ``out_dir/<log name>/`` and write the report.
+
+    Args:
+        log_paths: Rollout logs, at least one.
+        out_dir: Output directory (created if needed); gets ``report.md``, ``report.html``.
+        formats: Figure formats (see :data:`ca_biped.figures.plots.FORMATS`).
+        dpi: Raster resolution [dots per inch].
+        title: Title of the page.
+        report: Called with a one-line message per skipped figure or unreadable log.
+
+    Raises:
+        ValueError: No logs, or bad formats or dpi.
+    """
+    from ca_biped.figures.plots import plot_log
+
+    if not log_paths:
+        raise ValueError("build_report needs at least one log file")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = report or (lambda _m: None)
+    used: set[str] = set()
+    parts = []
+    for raw in log_paths:
+        path = Path(raw)
+        stem = _log_stem(path)
+        name, k = stem, 2
+        while name in used:  # two logs of one name from different folders
+            name, k = f"{stem}_{k}", k + 1
+        used.add(name)
+        sub = out / name
+        try:
+            result = plot_log(path, sub, formats, dpi, report=say)
+        except LogFormatError as exc:
+            say(f"{path}: unreadable: {exc}")
+            parts.append(LogReport(path, sub, None, str(exc)))
+            continue
+        error = "" if result.n_drawn else f"no figure could be drawn: {_why(result)}"
+        if error:
+            say(f"{path}: {error}")
+        parts.append(LogReport(path, sub, result, error))
+    md_path = out / "report.md"
+    html_path = out / "report.html"
+    md_path.write_text(render_markdown(parts, out, title), encoding="utf-8")
+    html_path.write_text(render_html(parts, out, title), encoding="utf-8")
+    return ReportFiles(md_path, html_path, tuple(parts))
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """Run ``ca-biped report``."""
+    lines: list[str] = []
+    files = build_report(
+        args.logs, args.out, _formats(args), args.dpi, args.title, report=lines.append
+    )
+    for line in lines:
+        _err(f"ca-biped report: {line}")
+    drawn = sum(r.result.n_drawn for r in files.logs if r.result is not None)
+    print(f"report: {files.markdown}, {files.html} ({drawn} figures from {len(files.logs)} logs)")
+    if not files.ok:
+        bad = [str(r.log_path) for r in files.logs if r.result is None or not r.result.n_drawn]
+        _err(f"ca-biped report: error: no figure from {len(bad)} log(s): {', '.join(bad)}")
+        return _EXIT_ERROR
+    return _EXIT_OK
+
+
+# ----------------------------------------------------------------------------- content
+# The page is built once as a list of blocks and rendered to Markdown and to HTML, so the
+# two always say the same thing.
+
+
+class _Block(NamedTuple):
+    kind: str  # "h1", "h2", "h3", "p", "table", "image", "list", "link"
+    data: Any
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}" if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def _run_rows(r: LogReport) -> list[tuple[str, str]]:
+    assert r.result is not None
+    log = r.result.log
+    run, res = log.run, log.result or {}
+    push = run.get("push")
+    push_text = (
+        f"{push.get('force_n'):g} N at {push.get('start_s'):g} s for {push.get('duration_s'):g} s"
+        if isinstance(push, dict)
+        else "none"
+    )
+    controller = run.get("controller")
+    controller_name = controller.get("controller") if isinstance(controller, dict) else None
+    versions = run.get("versions") or {}
+    rows = [
+        ("file", str(log.path)),
+        ("finished", _fmt(log.finished)),
+        ("termination", str(log.termination)),
+        ("reason", _fmt(res.get("reason"))),
+        ("simulated time [s]", _fmt(res.get("duration_s"))),
+        ("strides (rollout count)", _fmt(res.get("strides"))),
+        ("distance [m]", _fmt(res.get("distance_m"))),
+        ("mean speed [m/s]", _fmt(res.get("mean_speed_mps"))),
+        ("cadence [steps/min]", _fmt(res.get("cadence_steps_per_min"), 1)),
+        ("seed", _fmt(run.get("seed"))),
+        ("slope [deg]", _fmt(run.get("slope_deg"))),
+        ("speed class", _fmt(run.get("speed_class"))),
+        ("push", push_text),
+        ("controller", _fmt(controller_name)),
+        ("log rate [Hz]", _fmt(run.get("log_rate_hz"), 1)),
+        ("state samples", str(log.n_samples)),
+        ("git revision", _fmt(run.get("git_revision"))),
+        ("ca-biped / MuJoCo", f"{versions.get('ca_biped', '-')} / {versions.get('mujoco', '-')}"),
+    ]
+    return rows
+
+
+def _metrics_rows(r: LogReport) -> list[tuple[str, str]]:
+    assert r.result is not None and r.result.metrics is not None
+    m = r.result.metrics
+    return [
+        ("strides measured (left)", str(m.strides)),
+        ("strides pooled in the mean cycle (both legs)", str(m.n_cycles)),
+        ("speed [m/s]", _fmt(m.speed_mps)),
+        ("cadence [steps/min]", _fmt(m.cadence_steps_per_min, 1)),
+        ("stance share", _fmt(m.stance_share)),
+        ("double-support share", _fmt(m.double_support_share)),
+    ]
+
+
+def _error_table(r: LogReport) -> tuple[list[str], list[list[str]]]:
+    assert r.result is not None and r.result.error_analysis is not None
+    ea = r.result.error_analysis
+    head = ["joint", "RMSE [deg]", "MAE [deg]", "Pearson r", "Spearman rho"]
+    body = [
+        [j, f"{c.rmse_deg:.2f}", f"{c.mae_deg:.2f}", f"{c.pearson_r:.3f}", f"{c.spearman_rho:.3f}"]
+        for j, c in ea.joints.items()
+    ]
+    return head, body
+
+
+def _rel(path: Path, root: Path) -> str:
+    return Path(os.path.relpath(path, root)).as_posix()
+
+
+def _blocks(parts: Sequence[LogReport], root: Path, title: str) -> list[_Block]:
+    from ca_biped import __version__
+
+    blocks = [
+        _Block("h1", title),
+        _Block(
+            "p",
+            f"{len(parts)} rollout log(s), figures by ca-biped {__version__}. Gait cycles run "
+            "from a heel strike (force-based) to the next heel strike of the same leg; the "
+            "first strides of each leg are left out of the means.",
+        ),
+    ]
+    summary = []
+    for r in parts:
+        if r.result is None:
+            summary.append([r.log_path.name, "unreadable", "-", "-", "0", "-"])
+            continue
+        log = r.result.log
+        res = log.result or {}
+        summary.append(
+            [
+                log.path.name,
+                log.termination,
+                _fmt(res.get("duration_s"), 2),
+                _fmt(res.get("mean_speed_mps")),
+                str(r.result.n_drawn),
+                ", ".join(r.result.skipped) or "none",
+            ]
+        )
+    blocks.append(_Block("h2", "Summary"))
+    blocks.append(
+        _Block(
+            "table",
+            (
+                ["log", "termination", "time [s]", "speed [m/s]", "figures", "skipped"],
+                summary,
+            ),
+        )
+    )
+    for i, r in enumerate(parts, start=1):
+        blocks.append(_Block("h2", f"{i}. {r.log_path.name}"))
+        if r.result is None:
+            blocks.append(_Block("p", f"The file could not be read: {r.error}"))
+            continue
+        result = r.result
+        for note in result.notes:
+            blocks.append(_Block("p", f"Note: {note}"))
+        blocks.append(_Block("h3", "Run"))
+        blocks.append(_Block("table", (["item", "value"], [list(x) for x in _run_rows(r)])))
+        if result.metrics is not None:
+            blocks.append(_Block("h3", "Gait measures (from the contact forces)"))
+            rows = [list(x) for x in _metrics_rows(r)]
+            blocks.append(_Block("table", (["measure", "value"], rows)))
+        if result.error_analysis is not None:
+            ea = result.error_analysis
+            blocks.append(_Block("h3", "Error analysis"))
+            blocks.append(
+                _Block(
+                    "p",
+                    f"Simulated mean cycle ({ea.n_cycles} strides) against the human mean of "
+                    f"the {ea.speed_class} class (Schwartz, Rozumalski & Trost 2008).",
+                )
+            )
+            blocks.append(_Block("table", _error_table(r)))
+            blocks.append(
+                _Block("links", [(t.name, _rel(t, root)) for t in result.tables]),
+            )
+        if result.skipped:
+            blocks.append(_Block("h3", "Figures not drawn"))
+            blocks.append(_Block("list", [f"{k}: {v}" for k, v in result.skipped.items()]))
+        for name, files in result.figures.items():
+            blocks.append(_Block("h3", _TITLES.get(name, name)))
+            shown = next((f for f in files if f.suffix.lstrip(".") in _WEB_FORMATS), None)
+            if shown is not None:
+                blocks.append(_Block("image", (_TITLES.get(name, name), _rel(shown, root))))
+            blocks.append(_Block("p", _CAPTIONS.get(name, "")))
+            others = [f for f in files if f is not shown]
+            if others:
+                blocks.append(_Block("links", [(f.name, _rel(f, root)) for f in others]))
+    return blocks
+
+
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(parts: Sequence[LogReport], root: Path, title: str) -> str:
+    """The report as Markdown (image paths relative to ``root``)."""
+    out: list[str] = []
+    for b in _blocks(parts, root, title):
+        if b.kind in ("h1", "h2", "h3"):
+            out += ["#" * int(b.kind[1]) + " " + b.data, ""]
+        elif b.kind == "p":
+            out += [b.data, ""]
+        elif b.kind == "table":
+            head, rows = b.data
+            out.append("| " + " | ".join(_md_cell(h) for h in head) + " |")
+            out.append("|" + "|".join("---" for _ in head) + "|")
+            out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
+            out.append("")
+        elif b.kind == "image":
+            alt, src = b.data
+            out += [f"![{alt}]({src})", ""]
+        elif b.kind == "list":
+            out += [f"- {item}" for item in b.data] + [""]
+        elif b.kind == "links":
+            out += ["Files: " + ", ".join(f"[{n}]({src})" for n, src in b.data), ""]
+    return "\n".join(out).rstrip() + "\n"
+
+
+_CSS: Final = """
+body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; max-width: 64rem;
+       margin: 2rem auto; padding: 0 1rem; color: #222; line-height: 1.45; }
+table { border-collapse: collapse; margin: 0.5rem 0 1rem; }
+th, td { border: 1px solid #ccc; padding: 0.25rem 0.6rem; text-align: left; }
+th { background: #f2f2f2; }
+img { max-width: 100%; height: auto; border: 1px solid #eee; }
+h2 { border-bottom: 1px solid #ddd; padding-bottom: 0.2rem; margin-top: 2.5rem; }
+"""
+
+
+def render_html(parts: Sequence[LogReport], root: Path, title: str) -> str:
+    """The report as a standalone HTML page (same content as :func:`render_markdown`)."""
+    e = html.escape
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        f"<title>{e(title)}</title>",
+        f"<style>{_CSS}</style>",
+        "</head>",
+        "<body>",
+    ]
+    for b in _blocks(parts, root, title):
+        if b.kind in ("h1", "h2", "h3"):
+            out.append(f"<{b.kind}>{e(b.data)}</{b.kind}>")
+        elif b.kind == "p":
+            out.append(f"<p>{e(b.data)}</p>")
+        elif b.kind == "table":
+            head, rows = b.data
+            out.append("<table>")
+            out.append("<tr>" + "".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
+            out += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in rows]
+            out.append("</table>")
+        elif b.kind == "image":
+            alt, src = b.data
+            out.append(f'<p><img src="{e(src)}" alt="{e(alt)}"></p>')
+        elif b.kind == "list":
+            out.append("<ul>" + "".join(f"<li>{e(i)}</li>" for i in b.data) + "</ul>")
+        elif b.kind == "links":
+            links = ", ".join(f'<a href="{e(src)}">{e(n)}</a>' for n, src in b.data)
+            out.append(f"<p>Files: {links}</p>")
+    out += ["</body>", "</html>"]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,1 @@
+"""Experiments built from many runs: stability, tuning, benchmarks, parallel execution."""
