@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ca_biped.analysis.gait_events import detect_gait_events
-from ca_biped.ca.rules import SubPhase, contralateral
+from ca_biped.ca.rules import SubPhase, contralateral, sub_phase_of
 from ca_biped.control.config import load_controller_config
 from ca_biped.control.walking import CAWalkingController
 from ca_biped.run.recorder import WalkRecord, record_walk
@@ -82,7 +82,9 @@ def test_ca_half_cycle_relation_holds_at_every_heel_strike(
 ) -> None:
     _, _, rec = long_walk
     strikes = [
-        tr for tr in rec.transitions if tr.cause == "event" and tr.to_code & 7 == SubPhase.IC
+        tr
+        for tr in rec.transitions
+        if tr.cause == "event" and sub_phase_of(tr.to_code) == SubPhase.IC
     ]
     assert len(strikes) > 2 * STRIDES
     for tr in strikes:
@@ -187,3 +189,30 @@ def test_start_on_a_slope_turns_the_legs_with_the_floor() -> None:
     assert b1.pitch_rad == pytest.approx(b0.pitch_rad)  # the trunk keeps its world pitch
     assert b1.vz_mps / b1.vx_mps == pytest.approx(math.tan(gamma))
     assert math.hypot(b1.vx_mps, b1.vz_mps) == pytest.approx(b0.vx_mps)
+
+
+def test_every_confirmed_heel_strike_is_a_ca_heel_strike_of_that_tick(
+    long_walk: tuple[Simulation, CAWalkingController, WalkRecord],
+) -> None:
+    """The controller reacts to the raw touch-down gated by its CA phase; the package's
+    event definition confirms it later. Both must name the same landings."""
+    sim, controller, rec = long_walk
+    tick_s = controller.control_period_steps * sim.timestep_s
+    for leg in (0, 1):
+        confirmed = detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg]).heel_strikes_s
+        ca = np.array(
+            [
+                tr.time_s
+                for tr in rec.transitions
+                if int(tr.leg) == leg
+                and tr.cause == "event"
+                and sub_phase_of(tr.to_code) == SubPhase.IC
+            ]
+        )
+        assert ca.size >= STRIDES
+        # Each confirmed landing after the start has a CA heel strike within one tick
+        # (the force trace is sampled once per tick), and vice versa.
+        later = confirmed[confirmed > 1.0]
+        gap = np.min(np.abs(later[:, None] - ca[None, :]), axis=1)
+        assert np.max(gap) <= tick_s + 1e-9
+        assert abs(ca[ca > 1.0].size - later.size) <= 1

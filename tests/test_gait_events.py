@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from ca_biped.analysis.gait_events import (
-    DEFAULT_THRESHOLD_N,
     PERRY_BOUNDARIES_PCT,
     GaitEvents,
     compute_cadence_steps_per_min,
@@ -21,6 +20,7 @@ from ca_biped.analysis.gait_events import (
     label_perry_phases,
     stride_table,
 )
+from ca_biped.control.events import CONTACT_THRESHOLD_N
 from ca_biped.exceptions import NotEnoughDataError
 
 SAMPLE_PERIOD_S = 1e-3  # 1 kHz, the simulation's rate
@@ -59,7 +59,7 @@ def make_foot(first_contact_s: float, seed: int) -> SyntheticFoot:
     stance_s = STANCE_SHARE * STRIDE_S
 
     def crossing(lo: float, hi: float) -> float:
-        return brentq(lambda s: _clean_force(s, starts)[0] - DEFAULT_THRESHOLD_N, lo, hi)
+        return brentq(lambda s: _clean_force(s, starts)[0] - CONTACT_THRESHOLD_N, lo, hi)
 
     heel_strikes = np.array([crossing(a, a + RAMP_S) for a in starts])
     toe_offs = np.array([crossing(a + stance_s - RAMP_S, a + stance_s) for a in starts])
@@ -82,7 +82,7 @@ def make_foot(first_contact_s: float, seed: int) -> SyntheticFoot:
             index = round((a + offset_s) / SAMPLE_PERIOD_S)
             if 0 < index < time.size - 1:
                 force[index] = value
-    starts_in_contact = bool(force[0] > DEFAULT_THRESHOLD_N)
+    starts_in_contact = bool(force[0] > CONTACT_THRESHOLD_N)
     return SyntheticFoot(time, force, heel_strikes, toe_offs, starts_in_contact)
 
 
@@ -123,7 +123,7 @@ def test_right_foot_starts_in_contact(right: SyntheticFoot) -> None:
 
 
 def test_chatter_makes_extra_events_without_debounce(left: SyntheticFoot) -> None:
-    raw = detect_gait_events(left.time_s, left.force_n, min_duration_s=0.0)
+    raw = detect_gait_events(left.time_s, left.force_n, min_flight_s=0.0, min_contact_s=0.0)
     # Per stride: spike (2 events), drop (2) and bounce (2) on top of HS and TO.
     assert raw.heel_strikes_s.size >= 3 * left.heel_strikes_s.size
     # A one-sample spike gives a rising and a falling crossing one sample apart.
@@ -135,7 +135,7 @@ def test_event_time_is_interpolated_between_samples() -> None:
     force = np.zeros(100)
     force[50] = 60.0
     force[51:] = 100.0
-    events = detect_gait_events(time, force, threshold_n=30.0, min_duration_s=0.0)
+    events = detect_gait_events(time, force, threshold_n=30.0, min_flight_s=0.0, min_contact_s=0.0)
     # Force 0 at t = 0.49 and 60 at t = 0.50: 30 N is crossed half-way, at 0.495 s.
     np.testing.assert_allclose(events.heel_strikes_s, [0.495])
     assert events.toe_offs_s.size == 0
@@ -146,9 +146,9 @@ def test_debounce_uses_the_duration_threshold() -> None:
     time = np.arange(0.0, 2.0, 1e-3)
     force = np.where((time > 0.5) & (time < 1.5), 500.0, 0.0)
     force[(time > 0.9) & (time < 0.915)] = 0.0  # a 14-15 ms contact loss in stance
-    debounced = detect_gait_events(time, force, min_duration_s=0.020)
+    debounced = detect_gait_events(time, force, min_flight_s=0.020)
     assert debounced.heel_strikes_s.size == 1 and debounced.toe_offs_s.size == 1
-    strict = detect_gait_events(time, force, min_duration_s=0.010)
+    strict = detect_gait_events(time, force, min_flight_s=0.010)
     assert strict.heel_strikes_s.size == 2 and strict.toe_offs_s.size == 2
 
 
@@ -161,7 +161,7 @@ def test_debounce_uses_the_duration_threshold() -> None:
 def test_square_wave_with_spikes_is_recovered(
     runs: list[int], first_in_contact: bool, spikes: list[float]
 ) -> None:
-    """Runs of >= 25 samples survive a 20 ms debounce; 1-sample glitches never do."""
+    """Runs of >= 25 samples survive 20 ms limits; 1-sample glitches never do."""
     state = np.concatenate(
         [np.full(n, (i % 2 == 0) == first_in_contact) for i, n in enumerate(runs)]
     )
@@ -174,11 +174,12 @@ def test_square_wave_with_spikes_is_recovered(
         # by the recording are not debounced: their true length is unknown).
         if np.all(np.abs(boundaries - index) > 3) and 3 < index < state.size - 4:
             force[index] = 700.0 - force[index]
-    events = detect_gait_events(time, force)
+    events = detect_gait_events(time, force, min_flight_s=0.02, min_contact_s=0.02)
     assert events.starts_in_contact is first_in_contact
-    # 0 -> 700 N crosses 35 N at 5 % of the sample interval, 700 -> 0 N at 95 %.
+    # 0 -> 700 N crosses the threshold at its share of the jump.
     rising = state[boundaries]
-    expected = time[boundaries] - np.where(rising, 0.95e-3, 0.05e-3)
+    frac = CONTACT_THRESHOLD_N / 700.0
+    expected = time[boundaries] - np.where(rising, 1.0 - frac, frac) * 1e-3
     np.testing.assert_allclose(events.heel_strikes_s, expected[rising], atol=1e-12)
     np.testing.assert_allclose(events.toe_offs_s, expected[~rising], atol=1e-12)
 
@@ -192,9 +193,14 @@ def test_square_wave_with_spikes_is_recovered(
         (np.array([0.0, np.nan, 2.0]), np.zeros(3), {}, r"time_s must be finite"),
         (np.arange(3.0), np.array([0.0, np.nan, 1.0]), {}, r"normal_force_n must be finite"),
         (np.arange(3.0), np.zeros((3, 2)), {}, "normal_force_n must be 1-D"),
-        (np.arange(3.0), np.zeros(3), {"threshold_n": 0.0}, "threshold_n must be"),
-        (np.arange(3.0), np.zeros(3), {"threshold_n": np.nan}, "threshold_n must be"),
-        (np.arange(3.0), np.zeros(3), {"min_duration_s": -0.01}, "min_duration_s must be"),
+        (np.arange(3.0), np.zeros(3), {"threshold_n": 0.0}, "threshold_n = 0.0 is out of range"),
+        (np.arange(3.0), np.zeros(3), {"threshold_n": np.nan}, "threshold_n = nan is out of range"),
+        (
+            np.arange(3.0),
+            np.zeros(3),
+            {"min_flight_s": -0.01},
+            "min_flight_s = -0.01 is out of range",
+        ),
         (np.zeros(1), np.zeros(1), {}, "at least 2 samples"),
     ],
 )

@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 from ca_biped.analysis.gait_events import detect_gait_events
-from ca_biped.analysis.gait_metrics import EVENT_DEBOUNCE_S
+from ca_biped.control.events import MIN_CONTACT_S
 from ca_biped.control.interface import ControllerTelemetry, GaitController, PoseHoldController
+from ca_biped.control.walking import CAWalkingController
 from ca_biped.exceptions import ConfigError
 from ca_biped.run.rollout import (
-    HEEL_STRIKE_DEBOUNCE_S,
     TERMINATIONS,
-    HeelStrikeDetector,
     RolloutOptions,
     RolloutResult,
     make_controller,
@@ -34,7 +33,7 @@ class Recorder:
         self.inner = inner
         self.steps: list[int] = []
         self.qpos: list[np.ndarray] = []
-        self.left_contact: list[bool] = []
+        self.left_force: list[float] = []
         self.base_x: list[float] = []
 
     @property
@@ -47,7 +46,7 @@ class Recorder:
     def update(self, sim: Simulation) -> None:
         self.steps.append(sim.step_count)
         self.qpos.append(sim.data.qpos.copy())
-        self.left_contact.append(bool(sim.foot_contacts().in_contact[0]))
+        self.left_force.append(sim.foot_normal_forces()[0])
         self.base_x.append(sim.base_state().x_m)
         self.inner.update(sim)
 
@@ -159,57 +158,6 @@ def test_make_controller_returns_a_gait_controller() -> None:
     assert isinstance(make_controller(RolloutOptions()), GaitController)
 
 
-# ----------------------------------------------------------------------------- detector
-
-
-def test_heel_strike_detector_counts_touch_downs_after_real_lift_offs() -> None:
-    det = HeelStrikeDetector(debounce_s=0.05, in_contact=True)
-    # (time, contact): lift at 0.10, touch at 0.30 (strike, confirmed at 0.35), bounce
-    # 0.36-0.38 (ignored), lift at 0.60, touch at 0.649 (flight too short: ignored), lift
-    # 0.70, touch 0.80 (strike, confirmed at 0.85).
-    trace = [
-        (0.00, True),
-        (0.10, False),
-        (0.30, True),
-        (0.35, True),
-        (0.36, False),
-        (0.38, True),
-        (0.60, False),
-        (0.649, True),
-        (0.70, False),
-        (0.80, True),
-        (0.85, True),
-        (0.90, True),
-    ]
-    confirmed = [t for t, c in trace if det.update(t, c)]
-    assert confirmed == [0.35, 0.85]
-    assert det.strike_times == [0.30, 0.80]
-
-
-def test_heel_strike_detector_ignores_heel_rebounds() -> None:
-    """A rigid heel can bounce: a short contact, then a long flight, then the real landing."""
-    det = HeelStrikeDetector(debounce_s=0.08, in_contact=True)
-    trace = [(0.0, True), (0.5, False), (1.0, True), (1.03, False), (1.2, True), (1.3, True)]
-    for t, c in trace:
-        det.update(t, c)
-    assert det.strike_times == [1.2]  # the short touch at 1.0 was a rebound or a scuff
-
-
-def test_heel_strike_detector_does_not_count_the_initial_contact() -> None:
-    det = HeelStrikeDetector(in_contact=False)
-    # Starting in the air, the first touch-down has no known lift-off: not a strike.
-    assert not det.update(0.0, True)
-    assert not det.update(0.2, False)
-    assert not det.update(0.2 + HEEL_STRIKE_DEBOUNCE_S, True)
-    assert det.update(0.2 + 2 * HEEL_STRIKE_DEBOUNCE_S, True)
-    assert det.strike_times == [0.2 + HEEL_STRIKE_DEBOUNCE_S]
-
-
-def test_heel_strike_detector_rejects_bad_debounce() -> None:
-    with pytest.raises(ValueError, match="debounce"):
-        HeelStrikeDetector(debounce_s=-0.1)
-
-
 # ----------------------------------------------------------------------------- outcomes
 
 
@@ -309,36 +257,56 @@ def test_duration_is_reached_exactly_when_not_a_multiple_of_the_period() -> None
 
 
 def _independent_strikes(rec: Recorder) -> tuple[list[float], list[float]]:
-    """Left heel strikes from the recorded contact trace, by the offline event detector
-    (episode merging in ca_biped.analysis.gait_events), not by the rollout's incremental one."""
+    """Left heel strikes and the base x there, found offline in the force trace the
+    controller saw (ca_biped.analysis.gait_events), not by the rollout's stride counter."""
     t = np.array(rec.steps) * DT
-    contact = np.array(rec.left_contact, dtype=float)
-    events = detect_gait_events(t, contact, threshold_n=0.5, min_duration_s=EVENT_DEBOUNCE_S)
-    # A strike needs a lift-off before it; the foot's first landing after the start (or
-    # the start in stance) is not one.
-    first_lift = events.toe_offs_s[0]
-    # The rollout dates a strike at the first sample in contact (no interpolation) and
-    # remembers x there; it confirms a strike EVENT_DEBOUNCE_S later, so a touch-down too
-    # close to the end of the recording is not (yet) a strike.
-    end = t[-1]
-    idx = [
-        int(np.searchsorted(t, v))
-        for v in events.heel_strikes_s
-        if first_lift < v and v + EVENT_DEBOUNCE_S <= end
-    ]
-    return [float(t[i]) for i in idx], [float(rec.base_x[i]) for i in idx]
+    events = detect_gait_events(t, np.array(rec.left_force))
+    # Online, a strike counts once it is confirmed, MIN_CONTACT_S after its touch-down;
+    # offline, a touch-down that close to the end of the recording is accepted too.
+    strikes = [float(v) for v in events.heel_strikes_s if v + MIN_CONTACT_S <= t[-1]]
+    return strikes, [float(x) for x in np.interp(strikes, t, rec.base_x)]
 
 
 def test_strides_speed_and_cadence_of_a_walking_rollout() -> None:
-    controller_module = pytest.importorskip(
-        "ca_biped.control.walking", reason="strides need the walking controller"
-    )
-    rec = Recorder(controller_module.CAWalkingController())
+    rec = Recorder(CAWalkingController())
     result = run_rollout(RolloutOptions(duration_s=5.0), rec)
     times, xs = _independent_strikes(rec)
     assert len(times) >= 3, "the walking controller should take several steps in 5 s"
     assert result.strides == len(times) - 1
     window = times[-1] - times[0]
-    assert result.mean_speed_mps == pytest.approx((xs[-1] - xs[0]) / window)
-    assert result.cadence_steps_per_min == pytest.approx(2 * result.strides / window * 60)
+    # The counter samples after each physics step, the recorder before each update: the
+    # same ticks, so the strike times agree to rounding.
+    assert result.mean_speed_mps == pytest.approx((xs[-1] - xs[0]) / window, rel=1e-6)
+    assert result.cadence_steps_per_min == pytest.approx(2 * result.strides / window * 60, rel=1e-6)
     assert result.distance_m == pytest.approx(rec.base_x[-1] - rec.base_x[0], abs=0.05)
+
+
+def _cycles_in_forces(time_s: np.ndarray, force_n: np.ndarray) -> tuple[int, float]:
+    """Gait cycles of one foot and the cadence [steps/min] by a deliberately different rule
+    from the package's: a landing is the force rising above 20 % of body weight after at
+    least 0.25 s below 2 % (a swing is longer, a heel rebound far shorter)."""
+    weight = 70.0 * 9.81
+    landings: list[float] = []
+    low_since = None
+    for t, f in zip(time_s, force_n, strict=True):
+        if f < 0.02 * weight:
+            low_since = t if low_since is None else low_since
+        elif f > 0.2 * weight:
+            if low_since is not None and t - low_since >= 0.25:
+                landings.append(float(t))
+            low_since = None
+    cycles = len(landings) - 1
+    return cycles, 2 * cycles / (landings[-1] - landings[0]) * 60.0
+
+
+@pytest.mark.parametrize("slope_deg", [6.0, -7.0, 2.5])
+def test_the_summary_counts_the_strides_in_the_log(slope_deg: float, tmp_path: Path) -> None:
+    from ca_biped.logs.reader import load_log
+
+    path = tmp_path / "walk.mcap"
+    result = run_rollout(RolloutOptions(duration_s=20.0, slope_deg=slope_deg, log_path=path))
+    log = load_log(path)
+    cycles, cadence = _cycles_in_forces(np.asarray(log.time_s), log.foot_normal_force[:, 0])
+    assert cycles >= 12, "the walker should take a dozen strides in 20 s"
+    assert abs(result.strides - cycles) <= 2
+    assert abs(result.cadence_steps_per_min - cadence) <= 3.0

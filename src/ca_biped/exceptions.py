@@ -41,6 +41,10 @@ class PriorityViolationError(CaBipedError):
     """The scheduler was asked to put both legs in swing at once."""
 
 
+class ControllerStateError(CaBipedError, RuntimeError):
+    """A controller was used out of order (for example updated before its reset)."""
+
+
 class SimulationDivergedError(CaBipedError):
     """The physics produced a non-finite state or MuJoCo reported an instability.
 

@@ -114,6 +114,7 @@ __all__ = [
     "merge_code",
     "parse_bits",
     "predict_next",
+    "sub_phase_of",
     "validate_boundaries_pct",
     "validate_code",
 ]
@@ -127,6 +128,15 @@ SIX_STATE_BOUNDARIES_PCT: Final = (0, 10, 30, 50, 73, 87, 100)
 
 _LEG_BIT: Final = 0b1000
 _SUB_MASK: Final = 0b0111
+
+
+def sub_phase_of(code: int) -> int:
+    """The 3-bit sub-phase (a :class:`SubPhase` value) of a 4-bit state code.
+
+    No validation and a plain int, for the control loop; use :meth:`GaitState.from_code`
+    to check a code.
+    """
+    return code & _SUB_MASK
 
 
 class SubPhase(enum.IntEnum):

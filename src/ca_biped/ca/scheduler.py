@@ -66,6 +66,7 @@ terminal stance, that leg is held (a priority violation) until the heel strike.
 from __future__ import annotations
 
 import bisect
+import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -84,9 +85,12 @@ from ca_biped.ca.rules import (
 from ca_biped.exceptions import ConfigError, PriorityViolationError, TimeStampError
 
 __all__ = [
+    "Cause",
+    "Hold",
     "LegTick",
     "PhaseScheduler",
     "SchedulerConfig",
+    "SchedulerSnapshot",
     "SchedulerTick",
     "Transition",
     "Violation",
@@ -103,31 +107,29 @@ _RELEASED: Final = "released after priority hold"
 _DEFERRED: Final = "toe-off deferred by priority rule"
 _ALWAYS_NOTED: Final = (_RELEASED, _DEFERRED)
 
-# Slots that change while the scheduler runs (see PhaseScheduler.snapshot).
-_MUTABLE_SLOTS: Final = (
-    "_c0",
-    "_t0",
-    "_div",
-    "_lim",
-    "_hold",
-    "_idx",
-    "_code",
-    "_prev",
-    "_pred",
-    "_transitions",
-    "_violations",
-    "_n_transitions",
-    "_n_mismatches",
-    "_n_violations",
-    "_time",
-    "_tick",
-)
 
-# Hold states of a leg's clock.
-_FREE: Final = 0
-_HOLD_TSW: Final = 1  # at the end of TSw, waiting for its heel strike
-_HOLD_PRIORITY: Final = 2  # at the end of stance, waiting for the other leg to leave swing
-_HOLD_RULE: Final = 3  # at the end of TSt, waiting for the other leg's heel strike
+class Cause(str, enum.Enum):
+    """What made a leg's CA code change (the ``cause`` of a :class:`Transition`)."""
+
+    CLOCK = "clock"  # a sub-phase boundary crossing, or the release after a priority hold
+    EVENT = "event"  # a heel strike or a toe-off of this leg
+    RULE = "rule"  # the contralateral rule at the other leg's heel strike
+
+    def __str__(self) -> str:
+        """The value (a plain str-mixin Enum would print ``Cause.CLOCK``)."""
+        return self.value
+
+    def __format__(self, format_spec: str) -> str:
+        return format(self.value, format_spec)
+
+
+class Hold(enum.IntEnum):
+    """Why a leg's clock is stopped."""
+
+    FREE = 0  # running
+    TSW = 1  # at the end of TSw, waiting for its heel strike
+    PRIORITY = 2  # at the end of stance, waiting for the other leg to leave swing
+    RULE = 3  # at the end of TSt, waiting for the other leg's heel strike
 
 
 @dataclass(frozen=True)
@@ -225,7 +227,7 @@ class Transition(NamedTuple):
     leg: Leg
     from_code: int
     to_code: int
-    cause: str
+    cause: Cause
     predicted_code: int | None
     mismatch: bool
     note: str | None = None
@@ -248,7 +250,7 @@ class Violation(NamedTuple):
     time_s: float
     leg: Leg
     kind: str
-    cause: str
+    cause: Cause
     held_code: int
     blocked_code: int
     other_code: int
@@ -319,6 +321,32 @@ class SchedulerTick(NamedTuple):
         return (self[1], self[7])
 
 
+@dataclass(frozen=True)
+class SchedulerSnapshot:
+    """The mutable state of a :class:`PhaseScheduler` (per-leg pairs are (left, right)).
+
+    The configuration and the tables derived from it are immutable and not included, so a
+    snapshot restores only into a scheduler with the same configuration.
+    """
+
+    c0: tuple[float, ...]  # clock anchors: cycle fraction at t0
+    t0: tuple[float, ...]  # clock anchor times [s]
+    div: tuple[float, ...]  # periods [s], inf while held
+    lim: tuple[float, ...]  # cycle fractions ending the current states, inf while held
+    hold: tuple[Hold, ...]
+    idx: tuple[int, ...]  # positions of the current states in the variant
+    code: tuple[int, ...]
+    prev: tuple[int, ...]
+    pred: tuple[int | None, ...]
+    transitions: tuple[Transition, ...]  # recorded and not yet popped
+    violations: tuple[Violation, ...]
+    n_transitions: int
+    n_mismatches: int
+    n_violations: int
+    time_s: float
+    tick: SchedulerTick
+
+
 class PhaseScheduler:
     """Per-leg CA-state clock with event corrections, priority rule and records.
 
@@ -365,7 +393,7 @@ class PhaseScheduler:
     _t0: list[float]  # clock anchor time [s]
     _div: list[float]  # period [s], or inf while the clock is held
     _lim: list[float]  # cycle fraction ending the current state, or inf while held
-    _hold: list[int]
+    _hold: list[Hold]
     _idx: list[int]  # position of the current state in the variant
     _code: list[int]
     _prev: list[int]
@@ -438,22 +466,51 @@ class PhaseScheduler:
         """Violations recorded since the last reset."""
         return self._n_violations
 
-    def snapshot(self) -> dict[str, object]:
-        """The scheduler's mutable state (clocks, codes, holds, records, counters), copied.
+    def snapshot(self) -> SchedulerSnapshot:
+        """The scheduler's mutable state (clocks, codes, holds, records, counters)."""
+        return SchedulerSnapshot(
+            tuple(self._c0),
+            tuple(self._t0),
+            tuple(self._div),
+            tuple(self._lim),
+            tuple(self._hold),
+            tuple(self._idx),
+            tuple(self._code),
+            tuple(self._prev),
+            tuple(self._pred),
+            tuple(self._transitions),
+            tuple(self._violations),
+            self._n_transitions,
+            self._n_mismatches,
+            self._n_violations,
+            self._time,
+            self._tick,
+        )
 
-        The configuration and the tables derived from it are immutable and not included.
+    def restore(self, snapshot: SchedulerSnapshot) -> None:
+        """Return to a :meth:`snapshot` taken from a scheduler with the same config.
+
+        Raises:
+            TypeError: ``snapshot`` is not a :class:`SchedulerSnapshot`.
         """
-        out: dict[str, object] = {}
-        for name in _MUTABLE_SLOTS:
-            value = getattr(self, name)
-            out[name] = list(value) if isinstance(value, list) else value
-        return out
-
-    def restore(self, snapshot: dict[str, object]) -> None:
-        """Return to a :meth:`snapshot` taken from a scheduler with the same config."""
-        for name in _MUTABLE_SLOTS:
-            value = snapshot[name]
-            setattr(self, name, list(value) if isinstance(value, list) else value)
+        if not isinstance(snapshot, SchedulerSnapshot):
+            raise TypeError(f"expected a SchedulerSnapshot, got {type(snapshot).__name__}")
+        self._c0 = list(snapshot.c0)
+        self._t0 = list(snapshot.t0)
+        self._div = list(snapshot.div)
+        self._lim = list(snapshot.lim)
+        self._hold = list(snapshot.hold)
+        self._idx = list(snapshot.idx)
+        self._code = list(snapshot.code)
+        self._prev = list(snapshot.prev)
+        self._pred = list(snapshot.pred)
+        self._transitions = list(snapshot.transitions)
+        self._violations = list(snapshot.violations)
+        self._n_transitions = snapshot.n_transitions
+        self._n_mismatches = snapshot.n_mismatches
+        self._n_violations = snapshot.n_violations
+        self._time = snapshot.time_s
+        self._tick = snapshot.tick
 
     def pop_transitions(self) -> list[Transition]:
         """Return and forget the transitions recorded since the last call."""
@@ -489,7 +546,7 @@ class PhaseScheduler:
         self._c0 = list(cycle)
         self._t0 = [time_s, time_s]
         self._div = [self._period, self._period]
-        self._hold = [_FREE, _FREE]
+        self._hold = [Hold.FREE, Hold.FREE]
         self._idx = [0, 0]
         self._code = [0, 0]
         self._prev = [0, 0]
@@ -664,10 +721,10 @@ class PhaseScheduler:
         self._c0[leg] = c
         self._t0[leg] = time_s
         self._div[leg] = self._period
-        self._hold[leg] = _FREE
+        self._hold[leg] = Hold.FREE
         self._lim[leg] = self._ends[self._idx[leg]]
 
-    def _stop(self, leg: int, c: float, time_s: float, hold: int) -> None:
+    def _stop(self, leg: int, c: float, time_s: float, hold: Hold) -> None:
         """Freeze the leg's clock at ``c``."""
         self._c0[leg] = c
         self._t0[leg] = time_s
@@ -680,22 +737,22 @@ class PhaseScheduler:
         i = self._idx[leg]
         if i == self._last:
             if self._hold_swing:
-                self._stop(leg, 1.0, tc, _HOLD_TSW)
+                self._stop(leg, 1.0, tc, Hold.TSW)
                 return
-            self._enter(leg, 0, tc, "clock", None)
+            self._enter(leg, 0, tc, Cause.CLOCK, None)
             self._anchor(leg, 0.0, tc)
             self._release_if_free(tc)
             return
         if self._hold_stance and i + 1 == self._rule_target and self._in_swing(1 - leg):
-            self._stop(leg, self._starts[i + 1], tc, _HOLD_RULE)
+            self._stop(leg, self._starts[i + 1], tc, Hold.RULE)
             return
         if i + 1 == self._first_swing and self._in_swing(1 - leg):
-            self._hold_for_priority(leg, tc, "clock")
+            self._hold_for_priority(leg, tc, Cause.CLOCK)
             return
-        self._enter(leg, i + 1, tc, "clock", None)
+        self._enter(leg, i + 1, tc, Cause.CLOCK, None)
 
     def _apply_heel_strike(self, leg: int, time_s: float) -> None:
-        self._enter(leg, 0, time_s, "event", "heel strike")
+        self._enter(leg, 0, time_s, Cause.EVENT, "heel strike")
         self._anchor(leg, 0.0, time_s)
         other = 1 - leg
         target = self._rule_target
@@ -704,7 +761,7 @@ class PhaseScheduler:
                 other,
                 target,
                 time_s,
-                "rule",
+                Cause.RULE,
                 f"contralateral rule at {_LEGS[leg].name.lower()} heel strike",
             )
             self._anchor(other, self._starts[target], time_s)
@@ -712,12 +769,12 @@ class PhaseScheduler:
 
     def _apply_toe_off(self, leg: int, time_s: float) -> None:
         if self._in_swing(1 - leg):
-            self._hold_for_priority(leg, time_s, "event")
+            self._hold_for_priority(leg, time_s, Cause.EVENT)
             return
-        self._enter(leg, self._first_swing, time_s, "event", "toe-off")
+        self._enter(leg, self._first_swing, time_s, Cause.EVENT, "toe-off")
         self._anchor(leg, self._toe_off, time_s)
 
-    def _hold_for_priority(self, leg: int, time_s: float, cause: str) -> None:
+    def _hold_for_priority(self, leg: int, time_s: float, cause: Cause) -> None:
         """Hold the leg at the end of its last stance state and record a violation."""
         last_stance = self._first_swing - 1
         other = 1 - leg
@@ -725,11 +782,11 @@ class PhaseScheduler:
             # A toe-off from an earlier stance state is deferred, not dropped: the leg
             # waits at the end of stance, ready to swing once the other leg lands.
             self._enter(leg, last_stance, time_s, cause, _DEFERRED)
-        self._stop(leg, self._starts[self._first_swing], time_s, _HOLD_PRIORITY)
+        self._stop(leg, self._starts[self._first_swing], time_s, Hold.PRIORITY)
         held = self._code[leg]
         blocked = self._codes[leg][self._first_swing]
         other_code = self._code[other]
-        what = "toe-off" if cause == "event" else "clock"
+        what = "toe-off" if cause is Cause.EVENT else "clock"
         self._violations.append(
             Violation(
                 time_s,
@@ -749,11 +806,11 @@ class PhaseScheduler:
     def _release_if_free(self, time_s: float) -> None:
         """Let a priority-held leg enter swing once the other leg is out of swing."""
         for k in (0, 1):
-            if self._hold[k] == _HOLD_PRIORITY and not self._in_swing(1 - k):
-                self._enter(k, self._first_swing, time_s, "clock", _RELEASED)
+            if self._hold[k] == Hold.PRIORITY and not self._in_swing(1 - k):
+                self._enter(k, self._first_swing, time_s, Cause.CLOCK, _RELEASED)
                 self._anchor(k, self._starts[self._first_swing], time_s)
 
-    def _enter(self, leg: int, new_idx: int, time_s: float, cause: str, what: str | None) -> None:
+    def _enter(self, leg: int, new_idx: int, time_s: float, cause: Cause, what: str | None) -> None:
         """Move the leg to state ``new_idx`` and record the transition (if it changes)."""
         old = self._code[leg]
         new = self._codes[leg][new_idx]
@@ -767,7 +824,7 @@ class PhaseScheduler:
         note = None
         if mismatch:
             note = self._describe_mismatch(leg, old, new, predicted, what or cause)
-        elif cause == "rule" or what in _ALWAYS_NOTED:
+        elif cause is Cause.RULE or what in _ALWAYS_NOTED:
             note = what
         self._transitions.append(
             _new(Transition, (time_s, _LEGS[leg], old, new, cause, predicted, mismatch, note))

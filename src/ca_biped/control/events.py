@@ -13,12 +13,16 @@ the events survive what a simulated (or a real) foot does besides walking:
 * a contact shorter than :data:`MIN_CONTACT_S` does not start a stance: a toe scuff in
   mid swing touches for one to a few tens of milliseconds; human stance lasts 0.5-0.8 s.
 
+A change of contact that reverts within :data:`MAX_GLITCH_S` (one control tick) is a glitch
+and is forgotten, so a strike is dated at the landing, not at a force spike just before it.
+
 A **heel strike** is the start of a stance and a **toe-off** its end. Both are dated at the
 threshold crossing, interpolated linearly between the two samples around it. A heel strike
 is *confirmed* once the foot has been in contact (allowing bounces) for ``MIN_CONTACT_S``
 after it, a toe-off once the foot has been off the floor for ``MIN_FLIGHT_S`` after it, so
 an online reader learns of an event that much later, and offline detection
-(:func:`detect_foot_events`) is this same state machine run over a recorded trace.
+(:func:`detect_foot_events`) is this same state machine run over a recorded trace, which
+at the end of the trace accepts a change still pending (the recording cut it short).
 
 The walking controller cannot wait 100 ms to react to a landing: it acts on the same contact
 signal at once, gated by the CA phase (:mod:`ca_biped.control.walking`), and these
@@ -35,6 +39,7 @@ from ca_biped.constants import CONTACT_THRESHOLD_N
 
 __all__ = [
     "CONTACT_THRESHOLD_N",
+    "MAX_GLITCH_S",
     "MIN_CONTACT_S",
     "MIN_FLIGHT_S",
     "FootEventDetector",
@@ -48,6 +53,9 @@ MIN_FLIGHT_S: Final = 0.1
 #: Shortest contact that starts a stance [s]: longer than a toe scuff, far shorter than a
 #: human stance (500-800 ms).
 MIN_CONTACT_S: Final = 0.1
+#: Longest change of contact that is a glitch [s]: a force spike or dropout of a few physics
+#: steps. A heel's first touch before its rebound lasts tens of milliseconds, so it is kept.
+MAX_GLITCH_S: Final = 0.005
 
 
 class FootEvents(NamedTuple):
@@ -142,6 +150,9 @@ class FootEventDetector:
         pending = self._pending
         if pending is None:
             return False, False
+        if contact == self._stance and self._last_change - pending < MAX_GLITCH_S:
+            self._pending = None  # a glitch: forget it
+            return False, False
         if contact == self._stance:
             # Back in the confirmed state: the excursion was a scuff (or a dropout) once the
             # return has lasted as long as a real stance (or flight) would have to.
@@ -153,6 +164,26 @@ class FootEventDetector:
         self._pending = None
         self._stance = contact
         if contact:
+            self.heel_strikes_s.append(pending)
+            return True, False
+        self.toe_offs_s.append(pending)
+        return False, True
+
+    def finish(self) -> tuple[bool, bool]:
+        """End of the recording: accept a pending change that lasted to the last sample.
+
+        The recording cut that stance or flight short, so its length says nothing (the first
+        sample, likewise, is taken as it is). Offline detection calls this; an online reader
+        that must not date events it cannot confirm does not. Returns as :meth:`update`.
+        """
+        pending = self._pending
+        if pending is None or self._contact == self._stance:
+            return False, False
+        if self._prev_t - self._last_change < MAX_GLITCH_S:
+            return False, False
+        self._pending = None
+        self._stance = self._contact
+        if self._contact:
             self.heel_strikes_s.append(pending)
             return True, False
         self.toe_offs_s.append(pending)
@@ -191,4 +222,5 @@ def detect_foot_events(
     detector = FootEventDetector(threshold_n, min_flight_s, min_contact_s)
     for t, f in zip(time_s, normal_force_n, strict=True):
         detector.update(float(t), float(f))
+    detector.finish()
     return detector.events()

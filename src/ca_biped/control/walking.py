@@ -3,8 +3,13 @@ human reference of that sub-phase with PD, and SIMBICON-style feedback keeps bal
 
 Each control tick:
 
-1. Foot events from the contact sensing: a foot that touches down late in its cycle is a
-   heel strike, a foot that lifts off in pre-swing (or terminal stance) is a toe-off.
+1. Foot events from the contact sensing, with the package's one contact threshold
+   (:data:`~ca_biped.constants.CONTACT_THRESHOLD_N`): a foot that touches down late in its
+   cycle (``heel_strike_min_cycle``) is a heel strike, a pre-swing foot unloaded for
+   ``toe_off_ticks`` ticks is a toe-off. The controller acts on these at once, gated by the
+   CA phase (a bounce right after a landing falls early in the cycle and is ignored);
+   :mod:`ca_biped.control.events` confirms the same landings 0.1 s later for every count and
+   analysis (a test checks that both name the same landings, within one tick).
 2. The :class:`~ca_biped.ca.scheduler.PhaseScheduler` advances each leg's CA state by its clock
    and the events, and gives the sub-phase and the phase-local time.
 3. Each joint's target is the sub-phase's fitted reference (:mod:`ca_biped.control.reference`).
@@ -38,27 +43,52 @@ target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hi
 
 from __future__ import annotations
 
-import copy
 import math
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Final
 
 import numpy as np
 
-from ca_biped.ca.rules import EIGHT_STATE
-from ca_biped.ca.scheduler import PhaseScheduler, SchedulerConfig, SchedulerTick
+from ca_biped.ca.rules import EIGHT_STATE, SubPhase, sub_phase_of
+from ca_biped.ca.scheduler import (
+    PhaseScheduler,
+    SchedulerConfig,
+    SchedulerSnapshot,
+    SchedulerTick,
+)
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.control.interface import ControllerTelemetry, LegPhase
 from ca_biped.control.reference import ReferenceTrajectories, load_reference
+from ca_biped.exceptions import ControllerStateError
 from ca_biped.sim.simulation import Simulation
 
-__all__ = ["CAWalkingController"]
+__all__ = ["CAWalkingController", "ControllerSnapshot"]
 
-_HIP, _KNEE, _ANKLE = 0, 1, 2
-_LR, _TST, _PSW, _ISW = 1, 3, 4, 5
+_HIP, _KNEE, _ANKLE = 0, 1, 2  # joint offsets within a leg's three joints
+# The sub-phases the control law branches on, as plain ints: the hot path compares the
+# scheduler's codes, and int comparisons cost less than enum attribute lookups.
+_LR: Final = int(SubPhase.LR)
+_TST: Final = int(SubPhase.TSt)
+_PSW: Final = int(SubPhase.PSw)
+_ISW: Final = int(SubPhase.ISw)
 # Slope estimation: least horizontal distance between the touching feet [m], steepest
 # slope believed [rad].
 _MIN_STEP_M = 0.1
 _MAX_SLOPE_RAD = 0.35
+
+
+@dataclass(frozen=True)
+class ControllerSnapshot:
+    """Everything a :class:`CAWalkingController` remembers between ticks."""
+
+    scheduler: SchedulerSnapshot
+    tick: SchedulerTick | None
+    prev_contact: tuple[bool, bool]  # each foot loaded at the last tick
+    unloaded_ticks: tuple[int, int]  # consecutive ticks each foot has been unloaded
+    stance_leg: int  # 0 left, 1 right: the leg whose hip holds the trunk
+    slope_rad: float  # the slope estimate [rad]
+    target: tuple[float, ...]  # joint targets of the last tick [rad]
+    error: tuple[float, ...]  # reference minus measured at the last tick [rad]
 
 
 class CAWalkingController:
@@ -153,38 +183,41 @@ class CAWalkingController:
         return ControllerTelemetry(self._target.copy(), self._error.copy(), legs)
 
     # ------------------------------------------------------------------ snapshots
-    def snapshot(self) -> dict[str, Any]:
-        """Everything the controller remembers between ticks (a deep copy).
+    def snapshot(self) -> ControllerSnapshot:
+        """Everything the controller remembers between ticks.
 
         With :meth:`ca_biped.sim.simulation.Simulation.get_state` and the model's
         ``actuator_biasprm`` (the PD gains live in the model, and the actuator forces that
         ``set_state`` recomputes, which the next tick reads, depend on them) this makes a
         rollout restartable from any tick, which the stability analysis needs.
         """
-        return copy.deepcopy(
-            {
-                "scheduler": self._scheduler.snapshot(),
-                "tick": self._tick,
-                "prev_contact": self._prev_contact,
-                "unloaded_ticks": self._unloaded_ticks,
-                "stance_leg": self._stance_leg,
-                "slope_rad": self._slope_rad,
-                "target": self._target,
-                "error": self._error,
-            }
+        return ControllerSnapshot(
+            scheduler=self._scheduler.snapshot(),
+            tick=self._tick,
+            prev_contact=(self._prev_contact[0], self._prev_contact[1]),
+            unloaded_ticks=(self._unloaded_ticks[0], self._unloaded_ticks[1]),
+            stance_leg=self._stance_leg,
+            slope_rad=self._slope_rad,
+            target=tuple(float(v) for v in self._target),
+            error=tuple(float(v) for v in self._error),
         )
 
-    def restore(self, snapshot: dict[str, Any]) -> None:
-        """Return to a :meth:`snapshot` (the snapshot itself is not consumed)."""
-        state = copy.deepcopy(snapshot)
-        self._scheduler.restore(state["scheduler"])
-        self._tick = state["tick"]
-        self._prev_contact = state["prev_contact"]
-        self._unloaded_ticks = state["unloaded_ticks"]
-        self._stance_leg = state["stance_leg"]
-        self._slope_rad = state["slope_rad"]
-        self._target = state["target"]
-        self._error = state["error"]
+    def restore(self, snapshot: ControllerSnapshot) -> None:
+        """Return to a :meth:`snapshot` (the snapshot itself is not consumed).
+
+        Raises:
+            TypeError: ``snapshot`` is not a :class:`ControllerSnapshot`.
+        """
+        if not isinstance(snapshot, ControllerSnapshot):
+            raise TypeError(f"expected a ControllerSnapshot, got {type(snapshot).__name__}")
+        self._scheduler.restore(snapshot.scheduler)
+        self._tick = snapshot.tick
+        self._prev_contact = list(snapshot.prev_contact)
+        self._unloaded_ticks = list(snapshot.unloaded_ticks)
+        self._stance_leg = snapshot.stance_leg
+        self._slope_rad = snapshot.slope_rad
+        self._target = np.array(snapshot.target)
+        self._error = np.array(snapshot.error)
         # The PD gains live in the model, not in the physics state: rewrite them at the
         # next update.
         self._gain_key = None
@@ -244,7 +277,8 @@ class CAWalkingController:
         left_fz, right_fz = sim.foot_normal_forces()
         threshold = sim.contact_threshold_n
         prev_tick = self._tick
-        assert prev_tick is not None, "reset() must be called before update()"
+        if prev_tick is None:
+            raise ControllerStateError("update() before reset(): reset the controller first")
         prev_contact = self._prev_contact
         min_cycle = cfg.heel_strike_min_cycle
         left_now = left_fz > threshold
@@ -255,8 +289,8 @@ class CAWalkingController:
         unloaded[0] = 0 if left_now else unloaded[0] + 1
         unloaded[1] = 0 if right_now else unloaded[1] + 1
         need = cfg.toe_off_ticks
-        to_l = unloaded[0] == need and (prev_tick.left_code & 7) == _PSW
-        to_r = unloaded[1] == need and (prev_tick.right_code & 7) == _PSW
+        to_l = unloaded[0] == need and sub_phase_of(prev_tick.left_code) == _PSW
+        to_r = unloaded[1] == need and sub_phase_of(prev_tick.right_code) == _PSW
         prev_contact[0] = left_now
         prev_contact[1] = right_now
         tick = self._scheduler.update(sim.time_s, (hs_l, hs_r), (to_l, to_r))
@@ -270,8 +304,8 @@ class CAWalkingController:
         phi, phi_dot, vx = sim.base_pitch_rate_vx()
 
         # Which leg is "stance" for trunk control: the one in IC..TSt.
-        left_sub = tick.left_code & 7
-        right_sub = tick.right_code & 7
+        left_sub = sub_phase_of(tick.left_code)
+        right_sub = sub_phase_of(tick.right_code)
         if left_sub < _PSW <= right_sub:
             stance = 0
         elif right_sub < _PSW <= left_sub:
