@@ -25,6 +25,7 @@ import numpy.typing as npt
 from ca_biped import constants as C
 from ca_biped.exceptions import ModelError, SimulationDivergedError
 from ca_biped.sim.model import ModelVariant, build_model
+from ca_biped.sim.names import element_id
 
 __all__ = ["BaseState", "FootContacts", "Push", "Simulation"]
 
@@ -188,10 +189,18 @@ class Simulation:
         return cls(model, contact_threshold_n=contact_threshold_n)
 
     def _id(self, obj: mujoco.mjtObj, name: str) -> int:
-        i = mujoco.mj_name2id(self._model, obj, name)
-        if i < 0:
-            raise KeyError(f"{obj.name.removeprefix('mjOBJ_').lower()} {name!r}")
-        return int(i)
+        try:
+            return element_id(self._model, obj, name)
+        except ModelError as exc:
+            raise KeyError(str(exc)) from None
+
+    def element_id(self, obj: mujoco.mjtObj, name: str) -> int:
+        """The id of a named model element (:func:`ca_biped.sim.names.element_id`).
+
+        Raises:
+            ModelError: No such element; the message lists the names of that kind.
+        """
+        return element_id(self._model, obj, name)
 
     def _joint_views(self) -> None:
         d = self._data
