@@ -273,6 +273,41 @@ class CAWalkingController:
         Written in plain Python floats: at six joints, numpy's per-call overhead costs
         more than the arithmetic.
         """
+        tick = self._advance_ca(sim)
+        left_sub = sub_phase_of(tick.left_code)
+        right_sub = sub_phase_of(tick.right_code)
+        # Which leg is "stance" for trunk control: the one in IC..TSt.
+        if left_sub < _PSW <= right_sub:
+            stance = 0
+        elif right_sub < _PSW <= left_sub:
+            stance = 1
+        else:
+            stance = self._stance_leg
+        self._stance_leg = stance
+        subs = (left_sub, right_sub)
+        phi, phi_dot, vx = sim.base_pitch_rate_vx()
+        target, rate = self._reference_targets(tick, subs, vx)
+        k, ff_stance_hip = self._balance_hips(sim, target, rate, stance, subs, (phi, phi_dot, vx))
+        # Gains change only when a leg changes between stance and swing or the stance leg
+        # swaps; rewrite the model's bias parameters only then.
+        key = (stance, _gain_class(left_sub), _gain_class(right_sub))
+        if key != self._gain_key:
+            self._gain_key = key
+            kp, kd = self._gains_for(stance, subs)
+            self._kp_list, self._kd_list = kp, kd
+            sim.set_pd_gains(kp, kd)
+        kp = self._kp_list
+        kd = self._kd_list
+        ctrl = [kp[i] * target[i] + kd[i] * rate[i] for i in range(6)]
+        ctrl[k] += ff_stance_hip
+        sim.set_ctrl(ctrl)
+        err = self._error
+        err[:] = target
+        err -= sim.joint_angles_view
+        self._target[:] = target
+
+    def _advance_ca(self, sim: Simulation) -> SchedulerTick:
+        """Foot events from the contact flags, gated by the CA phase; the scheduler's tick."""
         cfg = self._cfg
         left_fz, right_fz = sim.foot_normal_forces()
         threshold = sim.contact_threshold_n
@@ -297,29 +332,19 @@ class CAWalkingController:
         self._tick = tick
         if left_now and right_now:
             self._estimate_slope(sim)
+        return tick
+
+    def _reference_targets(
+        self, tick: SchedulerTick, subs: tuple[int, int], vx: float
+    ) -> tuple[list[float], list[float]]:
+        """Each joint's reference angle [rad] and rate [rad/s] for its sub-phase, with the
+        sub-phase offsets (swing ankle and knee, push-off ankle, stance knee)."""
+        cfg = self._cfg
         gamma = self._slope_rad
-
-        q = sim.joint_angles_view
-        qd = sim.joint_velocities_view
-        phi, phi_dot, vx = sim.base_pitch_rate_vx()
-
-        # Which leg is "stance" for trunk control: the one in IC..TSt.
-        left_sub = sub_phase_of(tick.left_code)
-        right_sub = sub_phase_of(tick.right_code)
-        if left_sub < _PSW <= right_sub:
-            stance = 0
-        elif right_sub < _PSW <= left_sub:
-            stance = 1
-        else:
-            stance = self._stance_leg
-        self._stance_leg = stance
-        swing = 1 - stance
-        subs = (left_sub, right_sub)
-
         ev = self._ref.evaluate_floats
         inv_period = self._inv_period
-        hl, kl, al, dhl, dkl, dal = ev(left_sub, tick.left_phase_fraction)
-        hr, kr, ar, dhr, dkr, dar = ev(right_sub, tick.right_phase_fraction)
+        hl, kl, al, dhl, dkl, dal = ev(subs[0], tick.left_phase_fraction)
+        hr, kr, ar, dhr, dkr, dar = ev(subs[1], tick.right_phase_fraction)
         target = [hl, kl, al, hr, kr, ar]
         rate = [
             dhl * inv_period,
@@ -346,8 +371,25 @@ class CAWalkingController:
                 target[i + _ANKLE] += push
             if sub < _PSW:
                 target[i + _KNEE] += stance_knee_offset
+        return target, rate
 
-        # Swing (or pre-swing) hip: world-frame thigh target with foot-placement feedback.
+    def _balance_hips(
+        self,
+        sim: Simulation,
+        target: list[float],
+        rate: list[float],
+        stance: int,
+        subs: tuple[int, int],
+        trunk: tuple[float, float, float],
+    ) -> tuple[int, float]:
+        """SIMBICON hips, in place on ``target``/``rate``: the swing hip's world-frame thigh
+        target with foot-placement feedback, the stance hip's trunk servo. ``trunk`` is
+        (pitch [rad], pitch rate [rad/s], forward velocity [m/s]). Returns the stance hip's
+        joint index and its feed-forward torque [N*m] (minus the swing hip's torque)."""
+        cfg = self._cfg
+        gamma = self._slope_rad
+        phi, phi_dot, vx = trunk
+        swing = 1 - stance
         j = 3 * swing + _HIP
         # The data's hip flexion is against a pelvis tilted forward by pelvis_tilt_rad, so
         # the human thigh's angle from the vertical is hip - tilt.
@@ -357,35 +399,17 @@ class CAWalkingController:
             d = sim.com_x() - sim.foot_x(stance)
             # Trunk frame velocity stands in for the COM's: the trunk carries 68 % of the
             # mass and reading it costs nothing.
+            target_speed = cfg.target_speed_mps + cfg.slope_speed_gain * gamma
             thigh_target += cfg.c_d * d + cfg.c_v * (vx - target_speed)
             thigh_target += cfg.swing_hip_offset_rad
         target[j] = thigh_target + phi
         rate[j] += phi_dot
-
         # Stance hip: trunk pitch in the world frame, minus the swing hip's torque.
         k = 3 * stance + _HIP
-        alpha = float(q[k]) - phi
+        alpha = float(sim.joint_angles_view[k]) - phi
         target[k] = self._trunk_target + cfg.slope_trunk_gain * gamma + alpha
-        rate[k] = float(qd[k]) - phi_dot
-        ff_stance_hip = -sim.actuator_force(j)
-
-        # Gains change only when a leg changes between stance and swing or the stance leg
-        # swaps; rewrite the model's bias parameters only then.
-        key = (stance, _gain_class(left_sub), _gain_class(right_sub))
-        if key != self._gain_key:
-            self._gain_key = key
-            kp, kd = self._gains_for(stance, subs)
-            self._kp_list, self._kd_list = kp, kd
-            sim.set_pd_gains(kp, kd)
-        kp = self._kp_list
-        kd = self._kd_list
-        ctrl = [kp[i] * target[i] + kd[i] * rate[i] for i in range(6)]
-        ctrl[k] += ff_stance_hip
-        sim.set_ctrl(ctrl)
-        err = self._error
-        err[:] = target
-        err -= q
-        self._target[:] = target
+        rate[k] = float(sim.joint_velocities_view[k]) - phi_dot
+        return k, -sim.actuator_force(j)
 
     def _estimate_slope(self, sim: Simulation) -> None:
         """Update the slope estimate in double support from where the feet touch.
