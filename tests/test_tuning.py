@@ -119,6 +119,8 @@ def test_tune_command_refuses_to_overwrite_and_bad_strides(
     args = _tune_args(tmp_path, "--force", "--slopes", "0", "--strides", "2")
     assert tuning_cli.run(args) == 2
     assert "--strides must be >= 4" in capsys.readouterr().err
+    assert tuning_cli.run(_tune_args(tmp_path, "--force", "--workers", "0")) == 2
+    assert "--workers = 0 is out of range" in capsys.readouterr().err
 
 
 def test_tune_command_writes_config_and_provenance(tmp_path: Path) -> None:
@@ -145,12 +147,58 @@ def test_tune_command_writes_config_and_provenance(tmp_path: Path) -> None:
 
 
 def test_push_score_adds_a_fixed_cost_per_push_not_recovered() -> None:
-    from ca_biped.studies.tuning import PUSH_FALL_COST, _push_failures
+    from ca_biped.studies.pushes import DEFAULT_PUSH_PHASES, survives_push
+    from ca_biped.studies.tuning import (
+        _PUSH_RECOVERY_STRIDES,
+        _PUSH_SETTLE_STRIDES,
+        PUSH_FALL_COST,
+        PUSH_TUNING_FORCE_N,
+        _push_failures,
+    )
+    from ca_biped.studies.walker import WalkerSpec
 
     cfg = load_controller_config()
     failures = _push_failures(cfg)
-    assert 0 <= failures <= 16
+    # Counted independently: every push trial of the score, one by one.
+    expected = 0
+    for force in (PUSH_TUNING_FORCE_N, -PUSH_TUNING_FORCE_N):
+        for phase in DEFAULT_PUSH_PHASES:
+            (ok,) = survives_push(
+                WalkerSpec(controller=cfg),
+                force,
+                [phase],
+                settle_strides=_PUSH_SETTLE_STRIDES,
+                recovery_strides=_PUSH_RECOVERY_STRIDES,
+            )
+            expected += not ok
+    assert failures == expected
+    trials = 2 * len(DEFAULT_PUSH_PHASES)
+    assert failures < trials  # the shipped walker recovers from some of them
+    # Without trunk control it cannot even settle before the pushes: every push fails.
+    assert _push_failures(cfg.replace(kp_trunk=0.0, kd_trunk=0.0)) == trials
     plain = evaluate_walk(cfg, duration_s=8.0)
     pushed = evaluate_walk(cfg, duration_s=8.0, pushes=True)
     assert plain.metrics is not None  # pushes are scored only for a measurable walk
     assert pushed.cost == pytest.approx(plain.cost + PUSH_FALL_COST * failures)
+
+
+def test_a_parallel_search_matches_the_serial_one() -> None:
+    # differential_evolution gets the map of a pool from ca_biped.studies.parallel; the
+    # deferred update makes the result independent of the number of workers.
+    cfg = load_controller_config()
+    names = ("c_v",)
+    bounds = {n: b for n, b in bounds_around(cfg, 0.05).items() if n in names}
+    runs = [
+        tune_controller(
+            cfg,
+            duration_s=2.0,
+            max_iterations=1,
+            population=2,
+            bounds=bounds,
+            robustness=False,
+            workers=workers,
+        )
+        for workers in (2, 3)
+    ]
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1].cost == runs[1][1].cost

@@ -5,7 +5,7 @@ Writes into ``--out DIR``:
 * ``stability.json``: every number below, with the options and controller config used
   (per perturbation size: the plain central-difference multipliers of
   :func:`ca_biped.analysis.floquet.floquet_analysis` with the columns that straddled a discrete
-  switch, and the switch-consistent multipliers; see :mod:`ca_biped.studies.stability`);
+  switch, and the switch-consistent multipliers; see :mod:`ca_biped.studies.gait_floquet`);
 * ``limit_cycles.png``: left hip angle against its velocity over the last strides, one
   curve per slope that walks;
 * ``push_basin.png``: largest push survived per point of the gait cycle and direction;
@@ -14,8 +14,9 @@ Writes into ``--out DIR``:
 
 and prints a summary table on stdout. Progress goes to stderr.
 
-Register in ``cli.py`` with ``Subcommand("stability", HELP, add_arguments, run)``, or call
-:func:`add_parser` on an ``argparse`` sub-parsers object.
+:mod:`ca_biped.cli.main` registers it as ``Subcommand("stability", HELP, add_arguments,
+run)``; :func:`add_parser` adds it to any ``argparse`` sub-parsers object. The figures are
+drawn by :mod:`ca_biped.figures.stability_figures`.
 """
 
 from __future__ import annotations
@@ -27,30 +28,36 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NamedTuple, TextIO
 
 import numpy as np
 
 from ca_biped.analysis.floquet import DEFAULT_EPS_VALUES, FloquetResult
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.exceptions import ConfigError, SectionNotReachedError
-from ca_biped.studies.stability import (
-    DEFAULT_PUSH_PHASES,
-    SECTION_LABELS,
-    GaitStability,
-    PushThreshold,
+from ca_biped.figures.stability_figures import (
+    LimitCycle,
+    MultiplierSet,
+    PushPoint,
+    plot_convergence,
+    plot_limit_cycles,
+    plot_multipliers,
+    plot_push_basin,
+)
+from ca_biped.studies.gait_floquet import GaitStability, analyse_gait
+from ca_biped.studies.parallel import default_workers, validate_workers
+from ca_biped.studies.pushes import DEFAULT_PUSH_PHASES, PushThreshold, push_recovery_basin
+from ca_biped.studies.sections import SECTION_LABELS
+from ca_biped.studies.stride_map import StrideMap
+from ca_biped.studies.sweeps import (
     RobustnessResult,
     SlopeResult,
-    StrideMap,
-    WalkerSpec,
-    analyse_gait,
-    default_workers,
     parameter_variants,
-    push_recovery_basin,
     sweep_parameters,
     sweep_slopes,
-    walk_strides,
 )
+from ca_biped.studies.walker import WalkerSpec
+from ca_biped.studies.walks import WalkResult, walk_strides
 
 __all__ = ["HELP", "add_arguments", "add_parser", "run"]
 
@@ -89,6 +96,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-slopes", action="store_true", help="skip the slope sweep")
     p.add_argument("--no-pushes", action="store_true", help="skip the push-recovery sweep")
     p.add_argument("--no-robustness", action="store_true", help="skip the parameter sweep")
+    p.add_argument("--config", type=Path, metavar="FILE", help="controller configuration file")
+    p.add_argument("--no-figures", action="store_true", help="write the JSON only")
+    _add_analysis_arguments(p)
+    _add_push_arguments(p)
+
+
+def _add_analysis_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the return map, its fixed point and Jacobians, and the walks."""
     p.add_argument(
         "--eps",
         type=float,
@@ -130,6 +145,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="T",
         help="fixed-point tolerance on the distance of successive section states (1e-6)",
     )
+
+
+def _add_push_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the push-recovery sweep."""
     p.add_argument(
         "--max-force",
         type=float,
@@ -153,8 +172,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="strides after the push that count as recovered (default 5)",
     )
-    p.add_argument("--config", type=Path, metavar="FILE", help="controller configuration file")
-    p.add_argument("--no-figures", action="store_true", help="write the JSON only")
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -182,8 +199,7 @@ class _Progress:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    if args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    validate_workers(args.workers, "--workers")
     for name in ("eps", "sweep_eps"):
         for e in getattr(args, name):
             if not (math.isfinite(e) and e > 0):
@@ -252,7 +268,7 @@ def _stability_json(g: GaitStability) -> dict[str, Any]:
     }
 
 
-def _walk_json(w: Any) -> dict[str, Any] | None:
+def _walk_json(w: WalkResult | None) -> dict[str, Any] | None:
     if w is None:
         return None
     return {
@@ -296,270 +312,343 @@ def _fmt(v: float, spec: str = ".3f") -> str:
 def _figures(
     out: Path,
     flat: GaitStability | None,
-    flat_walk: Any,
+    flat_walk: WalkResult | None,
     slopes: list[SlopeResult],
     pushes: list[PushThreshold],
     push_duration_s: float,
 ) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
-    # Limit cycles.
-    fig, ax = plt.subplots(figsize=(6.5, 5))
-    walking = [s for s in slopes if s.walk is not None and s.walk.walked]
-    cmap = plt.get_cmap("turbo")
-    span = max((abs(s.slope_deg) for s in walking), default=1.0) or 1.0
-    for s in walking:
-        assert s.walk is not None
-        color = "k" if s.slope_deg == 0 else cmap(0.5 + 0.45 * s.slope_deg / span)
-        ax.plot(
-            s.walk.hip_angle_rad,
-            s.walk.hip_rate_radps,
-            color=color,
-            lw=0.7,
-            label=f"{s.slope_deg:+g} deg",
+    """Draw the figures of the module docstring into ``out``; returns their paths."""
+    cycles = [
+        LimitCycle(
+            s.slope_deg, f"{s.slope_deg:+g} deg", s.walk.hip_angle_rad, s.walk.hip_rate_radps
         )
-    if not walking and flat_walk is not None and flat_walk.walked:
-        ax.plot(flat_walk.hip_angle_rad, flat_walk.hip_rate_radps, color="k", lw=0.7, label="0 deg")
-    ax.set_xlabel("left hip flexion [rad]")
-    ax.set_ylabel("left hip flexion rate [rad/s]")
-    ax.set_title("Limit cycles: last strides of each slope that walks")
-    if ax.lines:
-        ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    written.append(out / "limit_cycles.png")
-    fig.savefig(written[-1], dpi=120)
-    plt.close(fig)
-
-    # Push basin.
+        for s in slopes
+        if s.walk is not None and s.walk.walked
+    ]
+    if not cycles and flat_walk is not None and flat_walk.walked:
+        cycles = [LimitCycle(0.0, "0 deg", flat_walk.hip_angle_rad, flat_walk.hip_rate_radps)]
+    written = [plot_limit_cycles(out / "limit_cycles.png", cycles)]
     if pushes:
-        phases = sorted({p.phase for p in pushes})
-        dirs = [1, -1]
-        grid = np.full((2, len(phases)), np.nan)
-        for p in pushes:
-            grid[dirs.index(p.direction), phases.index(p.phase)] = p.max_force_n
-        fig, ax = plt.subplots(figsize=(7, 2.8))
-        im = ax.imshow(grid, aspect="auto", cmap="viridis", vmin=0)
-        top = float(np.nanmax(grid)) if np.any(np.isfinite(grid)) else 1.0
-        ax.set_xticks(range(len(phases)), [f"{100 * ph:g}" for ph in phases])
-        ax.set_yticks([0, 1], ["forward", "backward"])
-        ax.set_xlabel("push onset [% of the left stride after heel strike]")
-        for (r, c), v in np.ndenumerate(grid):
-            ax.text(
-                c,
-                r,
-                "-" if np.isnan(v) else f"{v:.0f}",
-                ha="center",
-                va="center",
-                color="k" if np.isfinite(v) and v > 0.6 * top else "w",
-                fontsize=8,
-            )
-        fig.colorbar(im, ax=ax, label="largest force survived [N]")
-        ax.set_title(f"Push recovery: largest {push_duration_s:g} s push on the trunk survived")
-        fig.tight_layout()
-        written.append(out / "push_basin.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
-
+        points = [PushPoint(p.phase, p.direction, p.max_force_n) for p in pushes]
+        written.append(plot_push_basin(out / "push_basin.png", points, push_duration_s))
     if flat is not None:
-        # Multipliers in the complex plane.
-        fig, ax = plt.subplots(figsize=(5.5, 5.5))
-        t = np.linspace(0, 2 * np.pi, 400)
-        ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8, label="unit circle")
-        outside = []
-        markers = "os^vD<>"
-        for k, (e, r, c) in enumerate(
-            zip(flat.eps_values, flat.floquet.report.results, flat.floquet.consistent, strict=True)
-        ):
-            m = markers[k % len(markers)]
-            ax.plot(
-                r.multipliers.real,
-                r.multipliers.imag,
-                m,
-                mfc="none",
-                ms=7,
-                label=f"central, eps {e:g}",
-            )
-            ax.plot(
-                c.multipliers.real,
-                c.multipliers.imag,
-                m,
-                ms=4,
-                label=f"switch-consistent, eps {e:g}",
-            )
-            outside += [abs(v) for v in r.multipliers if abs(v) > 1.6]
-        if flat.empirical is not None:
-            ax.plot(
-                flat.empirical.real,
-                flat.empirical.imag,
-                "k+",
-                ms=8,
-                label="least squares over iterates",
-            )
-        lim = 1.6
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_aspect("equal")
-        ax.axhline(0, color="0.8", lw=0.5)
-        ax.axvline(0, color="0.8", lw=0.5)
-        title = "Floquet multipliers, flat ground"
-        if outside:
-            title += f"\n{len(outside)} outside view (largest |lambda| = {max(outside):.1f})"
-        ax.set_title(title, fontsize=10)
-        ax.set_xlabel("Re")
-        ax.set_ylabel("Im")
-        ax.legend(fontsize=7, loc="lower left")
-        fig.tight_layout()
-        written.append(out / "multipliers.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
-
-        fig, ax = plt.subplots(figsize=(6, 3.5))
-        ax.semilogy(
-            np.arange(1, len(flat.fixed_point.history) + 1), flat.fixed_point.history, "o-", ms=3
-        )
-        ax.set_xlabel("return-map iteration")
-        ax.set_ylabel("||P(x) - x||")
-        ax.set_title("Settling on the return map (flat ground)")
-        fig.tight_layout()
-        written.append(out / "convergence.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
+        est = flat.floquet
+        sets = [
+            MultiplierSet(e, r.multipliers, c.multipliers)
+            for e, r, c in zip(flat.eps_values, est.report.results, est.consistent, strict=True)
+        ]
+        written.append(plot_multipliers(out / "multipliers.png", sets, flat.empirical))
+        written.append(plot_convergence(out / "convergence.png", flat.fixed_point.history))
     return written
 
 
 # ----------------------------------------------------------------------------- summary
 
 
-def _summary(
-    flat: GaitStability | None,
-    flat_error: str | None,
-    slopes: list[SlopeResult],
-    pushes: list[PushThreshold],
-    robust: list[RobustnessResult],
-    timings: dict[str, float],
-) -> str:
+def _flat_summary(flat: GaitStability | None, flat_error: str | None) -> list[str]:
     lines = ["", "== Flat ground: return map at the left heel strike =="]
     if flat is None:
-        lines.append(f"no analysis: {flat_error}")
-    else:
-        fp = flat.fixed_point
-        state = "converged" if fp.converged else "NOT converged"
-        which = "" if fp.converged else "smallest "
+        return [*lines, f"no analysis: {flat_error}"]
+    fp, est = flat.fixed_point, flat.floquet
+    state = "converged" if fp.converged else "NOT converged"
+    which = "" if fp.converged else "smallest "
+    lines.append(
+        f"fixed point {state}: {which}||P(x) - x|| = {fp.residual:.3g} in {fp.iterations} "
+        f"iterations; stride {est.base.stride_time_s:.3f} s, {est.base.stride_length_m:.3f} m"
+    )
+    if flat.iteration_error:
+        lines.append(flat.iteration_error)
+    lines.append(f"{'eps':>8} {'central max|l|':>15} {'consistent':>11}  mode switches")
+    for e, r, c, cols in zip(
+        flat.eps_values, est.report.results, est.consistent, est.mode_switch_columns, strict=True
+    ):
+        names = ", ".join(SECTION_LABELS[j] for j in cols) or "none"
+        lines.append(f"{e:8.0e} {r.max_abs:15.3f} {c.max_abs:11.3f}  {names}")
+    rep = est.report
+    verdict = "agree" if rep.agrees_within(AGREEMENT_TOL) else "DO NOT agree"
+    lines.append(
+        f"central max|l| across sizes: spread {rep.max_abs_spread:.3f} ({verdict} within "
+        f"{AGREEMENT_TOL})"
+    )
+    tops = [c.max_abs for c in est.consistent]
+    spread = max(tops) - min(tops)
+    verdict = "agree" if spread <= AGREEMENT_TOL else "DO NOT agree"
+    lines.append(
+        f"switch-consistent max|l| across sizes: spread {spread:.3f} ({verdict} within "
+        f"{AGREEMENT_TOL}); unresolved columns: {sum(len(u) for u in est.unresolved_columns)}"
+    )
+    lines.append(
+        f"orbitally stable (converged fixed point, consistent max|l| < 1 at every size): "
+        f"{flat.is_stable}"
+    )
+    if flat.empirical is not None:
         lines.append(
-            f"fixed point {state}: {which}||P(x) - x|| = {fp.residual:.3g} in {fp.iterations} "
-            f"iterations; stride {flat.floquet.base.stride_time_s:.3f} s, "
-            f"{flat.floquet.base.stride_length_m:.3f} m"
+            f"least-squares multipliers of the {len(flat.iterates)} iterates: "
+            f"max|l| = {abs(flat.empirical[0]):.3f}"
         )
-        if flat.iteration_error:
-            lines.append(flat.iteration_error)
-        lines.append(f"{'eps':>8} {'central max|l|':>15} {'consistent':>11}  mode switches")
-        for e, r, c, cols in zip(
-            flat.eps_values,
-            flat.floquet.report.results,
-            flat.floquet.consistent,
-            flat.floquet.mode_switch_columns,
-            strict=True,
-        ):
-            names = ", ".join(SECTION_LABELS[j] for j in cols) or "none"
-            lines.append(f"{e:8.0e} {r.max_abs:15.3f} {c.max_abs:11.3f}  {names}")
-        rep = flat.floquet.report
-        verdict = "agree" if rep.agrees_within(AGREEMENT_TOL) else "DO NOT agree"
+    lines.append(
+        f"one Floquet computation ({len(flat.eps_values)} sizes, {est.evaluations} strides): "
+        f"{est.wall_s:.1f} s wall with {flat.workers} worker(s)"
+    )
+    return lines
+
+
+def _slope_summary(slopes: list[SlopeResult]) -> list[str]:
+    lines = [
+        "",
+        "== Slopes ==",
+        f"{'slope':>6} {'walks':>6} {'strides':>7} "
+        f"{'speed m/s':>9} {'max|l| c':>9} {'consist.':>9} {'fixed pt':>8}  note",
+    ]
+    for s in slopes:
+        w = s.walk
+        central, consistent = _max_abs(s.stability)
+        settled = (
+            "-" if s.stability is None else ("yes" if s.stability.fixed_point.converged else "no")
+        )
+        note = s.error or ""
+        if s.stability is not None and s.stability.iteration_error:
+            note = s.stability.iteration_error
         lines.append(
-            f"central max|l| across sizes: spread {rep.max_abs_spread:.3f} ({verdict} within "
-            f"{AGREEMENT_TOL})"
+            f"{s.slope_deg:6.1f} {('yes' if w and w.walked else 'no'):>6} "
+            f"{(w.strides if w else 0):7d} {_fmt(w.speed_mps if w else math.nan):>9} "
+            f"{_fmt(central):>9} {_fmt(consistent):>9} {settled:>8}  {note[:60]}"
         )
-        tops = [c.max_abs for c in flat.floquet.consistent]
-        spread = max(tops) - min(tops)
-        verdict = "agree" if spread <= AGREEMENT_TOL else "DO NOT agree"
-        lines.append(
-            f"switch-consistent max|l| across sizes: spread {spread:.3f} ({verdict} within "
-            f"{AGREEMENT_TOL}); unresolved columns: "
-            f"{sum(len(u) for u in flat.floquet.unresolved_columns)}"
-        )
-        lines.append(
-            f"orbitally stable (converged fixed point, consistent max|l| < 1 at every size): "
-            f"{flat.is_stable}"
-        )
-        if flat.empirical is not None:
+    return lines
+
+
+def _push_summary(pushes: list[PushThreshold]) -> list[str]:
+    lines = ["", "== Push recovery (0.2 s on the trunk; largest force survived, N) =="]
+    lines.append(f"{'phase %':>8} {'forward':>9} {'backward':>9}")
+    for ph in sorted({p.phase for p in pushes}):
+        row = {p.direction: p for p in pushes if p.phase == ph}
+        cells = []
+        for d in (1, -1):
+            p = row.get(d)
+            if p is None:
+                cells.append("-")
+            else:
+                cells.append(("" if not p.saturated else ">=") + _fmt(p.max_force_n, ".0f"))
+        lines.append(f"{100 * ph:8.1f} {cells[0]:>9} {cells[1]:>9}")
+    for d, name in ((1, "forward"), (-1, "backward")):
+        side = [p for p in pushes if p.direction == d and not math.isnan(p.max_force_n)]
+        if side:
+            worst = min(side, key=lambda p: p.max_force_n)
+            best = max(side, key=lambda p: p.max_force_n)
             lines.append(
-                f"least-squares multipliers of the {len(flat.iterates)} iterates: "
-                f"max|l| = {abs(flat.empirical[0]):.3f}"
+                f"{name}: worst point {worst.max_force_n:.0f} N ({worst.impulse_ns:.1f} N*s) "
+                f"at {100 * worst.phase:g} %, best {best.max_force_n:.0f} N "
+                f"({best.impulse_ns:.1f} N*s) at {100 * best.phase:g} %"
             )
+    return lines
+
+
+def _robust_summary(robust: list[RobustnessResult]) -> list[str]:
+    lines = [
+        "",
+        "== Parameter robustness ==",
+        f"{'variant':>20} {'walks':>6} {'max|l| c':>9} {'consist.':>9}  note",
+    ]
+    for v in robust:
+        central, consistent = _max_abs(v.stability)
+        walks = "yes" if v.walk is not None and v.walk.walked else "no"
         lines.append(
-            f"one Floquet computation ({len(flat.eps_values)} sizes, "
-            f"{flat.floquet.evaluations} strides): {flat.floquet.wall_s:.1f} s wall with "
-            f"{flat.workers} worker(s)"
+            f"{v.name:>20} {walks:>6} {_fmt(central):>9} {_fmt(consistent):>9}  "
+            f"{(v.error or (v.stability and v.stability.iteration_error) or '')[:60]}"
         )
-    if slopes:
-        lines += [
-            "",
-            "== Slopes ==",
-            f"{'slope':>6} {'walks':>6} {'strides':>7} "
-            f"{'speed m/s':>9} {'max|l| c':>9} {'consist.':>9} {'fixed pt':>8}  note",
-        ]
-        for s in slopes:
-            w = s.walk
-            central, consistent = _max_abs(s.stability)
-            settled = (
-                "-"
-                if s.stability is None
-                else ("yes" if s.stability.fixed_point.converged else "no")
-            )
-            note = s.error or ""
-            if s.stability is not None and s.stability.iteration_error:
-                note = s.stability.iteration_error
-            lines.append(
-                f"{s.slope_deg:6.1f} {('yes' if w and w.walked else 'no'):>6} "
-                f"{(w.strides if w else 0):7d} {_fmt(w.speed_mps if w else math.nan):>9} "
-                f"{_fmt(central):>9} {_fmt(consistent):>9} {settled:>8}  {note[:60]}"
-            )
-    if pushes:
-        lines += ["", "== Push recovery (0.2 s on the trunk; largest force survived, N) =="]
-        phases = sorted({p.phase for p in pushes})
-        lines.append(f"{'phase %':>8} {'forward':>9} {'backward':>9}")
-        for ph in phases:
-            row = {p.direction: p for p in pushes if p.phase == ph}
-            cells = []
-            for d in (1, -1):
-                p = row.get(d)
-                if p is None:
-                    cells.append("-")
-                else:
-                    cells.append(("" if not p.saturated else ">=") + _fmt(p.max_force_n, ".0f"))
-            lines.append(f"{100 * ph:8.1f} {cells[0]:>9} {cells[1]:>9}")
-        for d, name in ((1, "forward"), (-1, "backward")):
-            side = [p for p in pushes if p.direction == d and not math.isnan(p.max_force_n)]
-            if side:
-                worst = min(side, key=lambda p: p.max_force_n)
-                best = max(side, key=lambda p: p.max_force_n)
-                lines.append(
-                    f"{name}: worst point {worst.max_force_n:.0f} N ({worst.impulse_ns:.1f} N*s) "
-                    f"at {100 * worst.phase:g} %, best {best.max_force_n:.0f} N "
-                    f"({best.impulse_ns:.1f} N*s) at {100 * best.phase:g} %"
-                )
-    if robust:
-        lines += [
-            "",
-            "== Parameter robustness ==",
-            f"{'variant':>20} {'walks':>6} {'max|l| c':>9} {'consist.':>9}  note",
-        ]
-        for v in robust:
-            central, consistent = _max_abs(v.stability)
-            walks = "yes" if v.walk is not None and v.walk.walked else "no"
-            lines.append(
-                f"{v.name:>20} {walks:>6} {_fmt(central):>9} {_fmt(consistent):>9}  "
-                f"{(v.error or (v.stability and v.stability.iteration_error) or '')[:60]}"
-            )
+    return lines
+
+
+def _summary(study: _Study, timings: dict[str, float]) -> str:
+    lines = _flat_summary(study.flat, study.flat_error)
+    if study.slopes:
+        lines += _slope_summary(study.slopes)
+    if study.pushes:
+        lines += _push_summary(study.pushes)
+    if study.robust:
+        lines += _robust_summary(study.robust)
     lines += ["", "== Wall times [s] =="]
     lines += [f"{k}: {v:.1f}" for k, v in timings.items()]
     return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------- run
+
+
+class _Study(NamedTuple):
+    """Everything the command computed."""
+
+    flat: GaitStability | None
+    flat_error: str | None
+    flat_walk: WalkResult
+    slopes: list[SlopeResult]
+    pushes: list[PushThreshold]
+    robust: list[RobustnessResult]
+
+
+class _Timer:
+    """Wall time of each stage, by name [s]."""
+
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+
+    def time(self, name: str, start: float) -> None:
+        self.timings[name] = time.perf_counter() - start
+
+
+def _run_flat(
+    args: argparse.Namespace, config: ControllerConfig | None, progress: _Progress, timer: _Timer
+) -> tuple[GaitStability | None, str | None]:
+    """Fixed point and multipliers on flat ground; a fall is a result (the error text)."""
+    progress(f"flat ground: settling {args.settle_strides} strides, iterating the map")
+    t0 = time.perf_counter()
+    flat: GaitStability | None = None
+    flat_error: str | None = None
+    try:
+        smap = StrideMap(WalkerSpec(controller=config), settle_strides=args.settle_strides)
+        flat = analyse_gait(
+            eps_values=args.eps,
+            workers=args.workers,
+            tol=args.tol,
+            max_iter=args.max_iter,
+            stride_map=smap,
+        )
+    except SectionNotReachedError as exc:  # a fall is a result here: reported and written
+        flat_error = str(exc)
+    timer.time("flat analysis", t0)
+    if flat is not None:
+        timer.timings["one Floquet computation"] = flat.floquet.wall_s
+        progress(
+            f"flat ground: max|lambda| (central) {flat.floquet.report.max_abs_values.round(3)}"
+            f", fixed point converged: {flat.fixed_point.converged}"
+        )
+    else:
+        progress(f"flat ground: no analysis ({flat_error})")
+    return flat, flat_error
+
+
+def _run_slopes(
+    args: argparse.Namespace, config: ControllerConfig | None, progress: _Progress, timer: _Timer
+) -> list[SlopeResult]:
+    if args.no_slopes:
+        return []
+    values = (
+        args.slopes
+        if args.slopes is not None
+        else (list(_QUICK_SLOPES) if args.quick else [float(s) for s in range(-8, 9)])
+    )
+    progress(f"slopes: {len(values)} slopes, {args.strides} strides each, {args.workers} workers")
+    t0 = time.perf_counter()
+    slopes = sweep_slopes(
+        values,
+        controller=config,
+        strides=args.strides,
+        eps_values=args.sweep_eps,
+        settle_strides=args.settle_strides,
+        tol=args.tol,
+        max_iter=args.max_iter,
+        workers=args.workers,
+        progress=progress,
+    )
+    timer.time("slope sweep", t0)
+    progress(f"slopes: {sum(1 for s in slopes if s.walk and s.walk.walked)} walk")
+    return slopes
+
+
+def _run_pushes(
+    args: argparse.Namespace, config: ControllerConfig | None, progress: _Progress, timer: _Timer
+) -> list[PushThreshold]:
+    if args.no_pushes:
+        return []
+    quick = args.quick
+    iterations = args.push_iterations if args.push_iterations is not None else (5 if quick else 8)
+    phases = _QUICK_PHASES if quick else DEFAULT_PUSH_PHASES
+    progress(f"pushes: {len(phases)} phases x 2 directions, {iterations} bisection steps")
+    t0 = time.perf_counter()
+    pushes: list[PushThreshold] = []
+    try:
+        pushes = push_recovery_basin(
+            WalkerSpec(controller=config),
+            phases=phases,
+            max_force_n=args.max_force,
+            iterations=iterations,
+            duration_s=args.push_duration,
+            recovery_strides=args.recovery_strides,
+            workers=args.workers,
+            progress=progress,
+        )
+    except SectionNotReachedError as exc:
+        progress(f"pushes: skipped ({exc})")
+    timer.time("push sweep", t0)
+    return pushes
+
+
+def _run_robustness(
+    args: argparse.Namespace, config: ControllerConfig | None, progress: _Progress, timer: _Timer
+) -> list[RobustnessResult]:
+    if args.no_robustness:
+        return []
+    variants = parameter_variants()
+    if args.quick:
+        variants = [v for v in variants if v[0] in _QUICK_VARIANTS]
+    progress(f"robustness: {len(variants)} model variants")
+    t0 = time.perf_counter()
+    robust = sweep_parameters(
+        variants,
+        controller=config,
+        strides=args.strides,
+        eps_values=args.sweep_eps,
+        settle_strides=args.settle_strides,
+        tol=args.tol,
+        max_iter=args.max_iter,
+        workers=args.workers,
+        progress=progress,
+    )
+    timer.time("robustness sweep", t0)
+    return robust
+
+
+def _results_json(
+    args: argparse.Namespace, controller: ControllerConfig, study: _Study, timer: _Timer
+) -> dict[str, Any]:
+    def stab(g: GaitStability | None) -> dict[str, Any] | None:
+        return None if g is None else _stability_json(g)
+
+    return {
+        "section_labels": list(SECTION_LABELS),
+        "options": {
+            k: (str(v) if isinstance(v, Path) else v)
+            for k, v in vars(args).items()
+            if not k.startswith("_") and not callable(v)
+        },
+        "controller": controller.to_dict(),
+        "flat": stab(study.flat),
+        "flat_error": study.flat_error,
+        "flat_walk": _walk_json(study.flat_walk),
+        "slopes": [
+            {
+                "slope_deg": s.slope_deg,
+                "walk": _walk_json(s.walk),
+                "stability": stab(s.stability),
+                "error": s.error,
+            }
+            for s in study.slopes
+        ],
+        "pushes": [_push_json(p) for p in study.pushes],
+        "robustness": [
+            {
+                "name": r.name,
+                "mass_scale": r.variant.mass_scale,
+                "length_scale": r.variant.length_scale,
+                "walk": _walk_json(r.walk),
+                "stability": stab(r.stability),
+                "error": r.error,
+            }
+            for r in study.robust
+        ],
+        "timings_s": timer.timings,
+        "workers": args.workers,
+    }
 
 
 def run(args: argparse.Namespace) -> int:
@@ -571,143 +660,28 @@ def run(args: argparse.Namespace) -> int:
     )
     controller = config if config is not None else load_controller_config()
     args.out.mkdir(parents=True, exist_ok=True)
-    workers = args.workers
-    quick = args.quick
-    timings: dict[str, float] = {}
-    iterations = args.push_iterations if args.push_iterations is not None else (5 if quick else 8)
-
-    # Flat ground: fixed point and multipliers.
-    progress(f"flat ground: settling {args.settle_strides} strides, iterating the map")
-    t0 = time.perf_counter()
-    flat: GaitStability | None = None
-    flat_error: str | None = None
-    try:
-        smap = StrideMap(WalkerSpec(controller=config), settle_strides=args.settle_strides)
-        flat = analyse_gait(
-            eps_values=args.eps,
-            workers=workers,
-            tol=args.tol,
-            max_iter=args.max_iter,
-            stride_map=smap,
-        )
-    except SectionNotReachedError as exc:  # a fall is a result here: reported and written
-        flat_error = str(exc)
-    timings["flat analysis"] = time.perf_counter() - t0
-    if flat is not None:
-        timings["one Floquet computation"] = flat.floquet.wall_s
-        progress(
-            f"flat ground: max|lambda| (central) {flat.floquet.report.max_abs_values.round(3)}"
-            f", fixed point converged: {flat.fixed_point.converged}"
-        )
-    else:
-        progress(f"flat ground: no analysis ({flat_error})")
+    timer = _Timer()
+    flat, flat_error = _run_flat(args, config, progress, timer)
     flat_walk = walk_strides(WalkerSpec(controller=config), args.strides)
-
-    slopes: list[SlopeResult] = []
-    if not args.no_slopes:
-        values = (
-            args.slopes
-            if args.slopes is not None
-            else (list(_QUICK_SLOPES) if quick else [float(s) for s in range(-8, 9)])
-        )
-        progress(f"slopes: {len(values)} slopes, {args.strides} strides each, {workers} workers")
-        t0 = time.perf_counter()
-        slopes = sweep_slopes(
-            values,
-            controller=config,
-            strides=args.strides,
-            eps_values=args.sweep_eps,
-            settle_strides=args.settle_strides,
-            tol=args.tol,
-            max_iter=args.max_iter,
-            workers=workers,
-            progress=progress,
-        )
-        timings["slope sweep"] = time.perf_counter() - t0
-        progress(f"slopes: {sum(1 for s in slopes if s.walk and s.walk.walked)} walk")
-
-    pushes: list[PushThreshold] = []
-    if not args.no_pushes:
-        phases = _QUICK_PHASES if quick else DEFAULT_PUSH_PHASES
-        progress(f"pushes: {len(phases)} phases x 2 directions, {iterations} bisection steps")
-        t0 = time.perf_counter()
-        try:
-            pushes = push_recovery_basin(
-                WalkerSpec(controller=config),
-                phases=phases,
-                max_force_n=args.max_force,
-                iterations=iterations,
-                duration_s=args.push_duration,
-                recovery_strides=args.recovery_strides,
-                workers=workers,
-                progress=progress,
-            )
-        except SectionNotReachedError as exc:
-            progress(f"pushes: skipped ({exc})")
-        timings["push sweep"] = time.perf_counter() - t0
-
-    robust: list[RobustnessResult] = []
-    if not args.no_robustness:
-        variants = parameter_variants()
-        if quick:
-            variants = [v for v in variants if v[0] in _QUICK_VARIANTS]
-        progress(f"robustness: {len(variants)} model variants")
-        t0 = time.perf_counter()
-        robust = sweep_parameters(
-            variants,
-            controller=config,
-            strides=args.strides,
-            eps_values=args.sweep_eps,
-            settle_strides=args.settle_strides,
-            tol=args.tol,
-            max_iter=args.max_iter,
-            workers=workers,
-            progress=progress,
-        )
-        timings["robustness sweep"] = time.perf_counter() - t0
-
-    results = {
-        "section_labels": list(SECTION_LABELS),
-        "options": {
-            k: (str(v) if isinstance(v, Path) else v)
-            for k, v in vars(args).items()
-            if not k.startswith("_") and not callable(v)
-        },
-        "controller": controller.to_dict(),
-        "flat": None if flat is None else _stability_json(flat),
-        "flat_error": flat_error,
-        "flat_walk": _walk_json(flat_walk),
-        "slopes": [
-            {
-                "slope_deg": s.slope_deg,
-                "walk": _walk_json(s.walk),
-                "stability": None if s.stability is None else _stability_json(s.stability),
-                "error": s.error,
-            }
-            for s in slopes
-        ],
-        "pushes": [_push_json(p) for p in pushes],
-        "robustness": [
-            {
-                "name": r.name,
-                "mass_scale": r.variant.mass_scale,
-                "length_scale": r.variant.length_scale,
-                "walk": _walk_json(r.walk),
-                "stability": None if r.stability is None else _stability_json(r.stability),
-                "error": r.error,
-            }
-            for r in robust
-        ],
-        "timings_s": timings,
-        "workers": workers,
-    }
+    study = _Study(
+        flat,
+        flat_error,
+        flat_walk,
+        _run_slopes(args, config, progress, timer),
+        _run_pushes(args, config, progress, timer),
+        _run_robustness(args, config, progress, timer),
+    )
     path = args.out / RESULTS_FILE
+    results = _results_json(args, controller, study, timer)
     path.write_text(json.dumps(results, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     progress(f"wrote {path}")
     if not args.no_figures:
-        for fig in _figures(args.out, flat, flat_walk, slopes, pushes, args.push_duration):
+        figures = _figures(
+            args.out, flat, flat_walk, study.slopes, study.pushes, args.push_duration
+        )
+        for fig in figures:
             progress(f"wrote {fig}")
-    sys.stdout.write(_summary(flat, flat_error, slopes, pushes, robust, timings))
+    sys.stdout.write(_summary(study, timer.timings))
     return 0
 
 

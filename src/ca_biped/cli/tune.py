@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from ca_biped.control.config import load_controller_config, save_controller_config
+from ca_biped.exceptions import ConfigError
+from ca_biped.studies.parallel import validate_workers
 
 __all__ = ["add_arguments", "run"]
 
@@ -37,7 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--span", type=float, default=0.3, help="search half-width, fraction of each range"
     )
-    parser.add_argument("--workers", type=int, default=2, help="parallel evaluations")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        metavar="N",
+        help="processes evaluating each generation (ca_biped.studies.parallel; default 2)",
+    )
     parser.add_argument(
         "--no-robustness", action="store_true", help="skip the +-20 %% initial-speed walks"
     )
@@ -75,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.strides < 4:
         print(f"error: --strides must be >= 4, got {args.strides}", file=sys.stderr)
+        return 2
+    try:
+        validate_workers(args.workers, "--workers")
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     base = load_controller_config(args.base)
     robust = not args.no_robustness

@@ -16,13 +16,16 @@ Objective (minimised), for a rollout of ``duration_s`` on flat ground:
   [m/s], plus penalties on stance share,
   double support and cadence away from human values; plus 5 per CA mismatch or priority
   violation per stride; plus, with ``robustness``, 200 for each fall of two short walks
-  started 20 % slower and 20 % faster (issue 4's recovery target); plus, with ``pushes``,
-  20 for each push of +-150 N for 0.2 s (issue 8's worst-phase target) at 8 points of the
-  stride that the walker does not recover from.
+  started 20 % slower and 20 % faster (the walker must recover from a wrong initial
+  speed); plus, with ``pushes``, 20 for each push of +-150 N for 0.2 s at 8 points of the
+  stride that the walker does not recover from (its worst phase must survive it).
+
+Strides are counted at the left heel strike as the stability analysis defines it
+(:func:`ca_biped.studies.sections.is_left_heel_strike`).
 
 Slope objective (:func:`evaluate_slopes`, ``slopes_deg`` given): the walker starts on each
 slope of a set and walks up to ``strides`` left strides
-(:func:`ca_biped.studies.stability.walk_strides`);
+(:func:`ca_biped.studies.walks.walk_strides`);
 the cost is the sum over slopes of 10 per stride missing plus, for a completed walk, the
 distance of its speed from 1.2 m/s [m/s], or 5 for a fall. It tunes the slope-adaptation
 terms, which do nothing on level ground, and the initial speed, which changes only the
@@ -41,9 +44,15 @@ import numpy as np
 from ca_biped.analysis.gait_metrics import GaitMetrics, compute_gait_metrics
 from ca_biped.control.config import ControllerConfig
 from ca_biped.control.walking import CAWalkingController
-from ca_biped.exceptions import NotEnoughDataError
+from ca_biped.exceptions import NotEnoughDataError, SectionNotReachedError
 from ca_biped.run.recorder import record_walk
+from ca_biped.sim.model import ModelVariant
 from ca_biped.sim.simulation import Simulation
+from ca_biped.studies.parallel import make_pool, validate_workers
+from ca_biped.studies.pushes import DEFAULT_PUSH_PHASES, survives_push
+from ca_biped.studies.sections import is_left_heel_strike
+from ca_biped.studies.walker import WalkerSpec
+from ca_biped.studies.walks import walk_strides
 
 __all__ = [
     "DEFAULT_TUNING_SLOPES_DEG",
@@ -132,7 +141,7 @@ def evaluate_walk(
     With ``robustness``, two more short walks start with the initial speed off by
     :data:`ROBUSTNESS_FACTORS` from the walk's measured speed; each fall among them adds
     :data:`ROBUSTNESS_FALL_COST`. With ``pushes``, pushes of +-:data:`PUSH_TUNING_FORCE_N`
-    at :data:`ca_biped.studies.stability.DEFAULT_PUSH_PHASES` each add :data:`PUSH_FALL_COST`
+    at :data:`ca_biped.studies.pushes.DEFAULT_PUSH_PHASES` each add :data:`PUSH_FALL_COST`
     when not recovered from.
     """
     sim = Simulation()
@@ -142,7 +151,7 @@ def evaluate_walk(
     distance = float(rec.base[-1, 0] - rec.base[0, 0]) if len(rec.time_s) else 0.0
     rms = np.degrees(np.sqrt(np.mean(rec.tracking_error_rad**2, axis=0)))
     per_joint = tuple(float((rms[i] + rms[i + 3]) / 2) for i in range(3))
-    strikes = sum(1 for tr in rec.transitions if tr.leg == 0 and tr.to_code == 0)
+    strikes = sum(1 for tr in rec.transitions if is_left_heel_strike(tr))
     sched = ctl.scheduler
     metrics = None
     if not rec.fell:
@@ -203,9 +212,6 @@ def evaluate_slopes(
     Raises:
         ModelError: A slope is outside the model's valid range.
     """
-    from ca_biped.sim.model import ModelVariant
-    from ca_biped.studies.stability import WalkerSpec, walk_strides
-
     cost = 0.0
     walked: list[int] = []
     speeds: list[float] = []
@@ -225,7 +231,7 @@ def evaluate_slopes(
 
 # The ankle is the hardest joint to make human-like (push-off); it weighs more.
 _JOINT_WEIGHTS = {"hip": 1.0, "knee": 1.0, "ankle": 1.5}
-# Robustness runs: initial speed errors of +-20 % (issue 4) must not make it fall.
+# Robustness runs: initial speed errors of +-20 % must not make it fall.
 ROBUSTNESS_FACTORS = (0.8, 1.2)
 ROBUSTNESS_DURATION_S = 16.0
 ROBUSTNESS_FALL_COST = 200.0
@@ -238,9 +244,6 @@ _PUSH_RECOVERY_STRIDES = 4
 
 def _push_failures(config: ControllerConfig) -> int:
     """Pushes of +-PUSH_TUNING_FORCE_N (at 8 points of the stride) not recovered from."""
-    from ca_biped.exceptions import SectionNotReachedError
-    from ca_biped.studies.stability import DEFAULT_PUSH_PHASES, WalkerSpec, survives_push
-
     spec = WalkerSpec(controller=config)
     failures = 0
     for force in (PUSH_TUNING_FORCE_N, -PUSH_TUNING_FORCE_N):
@@ -258,7 +261,7 @@ def _push_failures(config: ControllerConfig) -> int:
     return failures
 
 
-# Targets of issue 4 the cost pulls towards (human values).
+# Human values the cost pulls towards.
 _HUMAN_SPEED_MPS = 1.3  # m/s
 _STANCE_SHARE = 0.60
 _DOUBLE_SUPPORT = 0.20
@@ -374,15 +377,8 @@ def tune_controller(
     Returns:
         The best config and its score.
     """
-    from scipy.optimize import differential_evolution
-
-    slope_task = None
-    if slopes_deg is not None:
-        if not slopes_deg:
-            raise ValueError("slopes_deg must name at least one slope [deg]")
-        if isinstance(strides, bool) or not isinstance(strides, int) or strides < 4:
-            raise ValueError(f"strides must be an integer >= 4, got {strides!r}")
-        slope_task = (tuple(float(s) for s in slopes_deg), strides)
+    slope_task = _slope_task(slopes_deg, strides)
+    workers = validate_workers(workers)
     space = bounds or (SLOPE_BOUNDS if slope_task is not None else TUNED_BOUNDS)
     names = tuple(space)
     lo = np.array([space[n][0] for n in names])
@@ -396,22 +392,16 @@ def tune_controller(
             cfg = _config_from_vector(base, names, intermediate_result.x)
             callback(generation[0], float(intermediate_result.fun), cfg)
 
-    result = differential_evolution(
-        _objective,
-        list(zip(lo, hi, strict=True)),
-        args=(base, names, duration_s, robustness, slope_task, pushes),
-        x0=x0,
-        maxiter=max_iterations,
-        popsize=population,
-        seed=seed,
-        workers=workers,
-        updating="deferred" if workers != 1 else "immediate",
-        polish=False,
-        tol=0.0,
-        init="sobol",
-        callback=report,
-    )
-    best = _config_from_vector(base, names, result.x)
+    search = {
+        "args": (base, names, duration_s, robustness, slope_task, pushes),
+        "x0": x0,
+        "maxiter": max_iterations,
+        "popsize": population,
+        "seed": seed,
+        "callback": report,
+    }
+    x = _run_search(list(zip(lo, hi, strict=True)), workers, search)
+    best = _config_from_vector(base, names, x)
     score: WalkScore | SlopeScore
     if slope_task is not None:
         score = evaluate_slopes(best, *slope_task)
@@ -420,3 +410,44 @@ def tune_controller(
     if not math.isfinite(score.cost):
         raise RuntimeError("tuning produced a non-finite cost")
     return best, score
+
+
+def _slope_task(
+    slopes_deg: Sequence[float] | None, strides: int
+) -> tuple[tuple[float, ...], int] | None:
+    """The slope objective's (slopes [deg], strides), checked; None for level ground."""
+    if slopes_deg is None:
+        return None
+    if not slopes_deg:
+        raise ValueError("slopes_deg must name at least one slope [deg]")
+    if isinstance(strides, bool) or not isinstance(strides, int) or strides < 4:
+        raise ValueError(f"strides must be an integer >= 4, got {strides!r}")
+    return tuple(float(s) for s in slopes_deg), strides
+
+
+def _run_search(
+    bounds: list[tuple[float, float]], workers: int, options: dict[str, Any]
+) -> np.ndarray:
+    """The best vector of :func:`scipy.optimize.differential_evolution` on
+    :func:`_objective`; more than one worker evaluates each generation on a pool of the
+    package's one parallel helper (scipy takes any map-like callable)."""
+    from scipy.optimize import differential_evolution
+
+    def search(worker_map: Any) -> np.ndarray:
+        result = differential_evolution(
+            _objective,
+            bounds,
+            workers=worker_map,
+            # Parallel evaluation needs the whole generation at once.
+            updating="deferred" if workers != 1 else "immediate",
+            polish=False,
+            tol=0.0,
+            init="sobol",
+            **options,
+        )
+        return np.asarray(result.x)
+
+    if workers == 1:
+        return search(1)
+    with make_pool(workers) as pool:
+        return search(pool.map)
