@@ -20,14 +20,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ca_biped.figures.plots import (
-    DEFAULT_DPI,
-    analyse_errors,
-    format_error_table,
-    plot_human_comparison,
-    plot_phase_portraits,
-    save_figure,
-)
+from ca_biped.analysis.error_analysis import analyse_errors, format_error_table
+from ca_biped.figures.formats import DEFAULT_DPI
+from ca_biped.figures.human_comparison import plot_human_comparison
+from ca_biped.figures.phase_portrait import plot_phase_portraits
+from ca_biped.figures.style import save_figure
 from ca_biped.logs.reader import load_log
 from ca_biped.run.rollout import RolloutOptions, run_rollout
 

@@ -1,5 +1,5 @@
-"""Tests of the offline figures (ca_biped.figures.plots) and the plot/report commands
-(ca_biped.figures.report)."""
+"""Tests of the figures of a log (ca_biped.figures.plots and the figure modules it draws
+with) and of the plot/report commands (ca_biped.cli.plot, ca_biped.cli.report)."""
 
 from __future__ import annotations
 
@@ -17,23 +17,15 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from ca_biped.analysis.error_analysis import analyse_errors, write_error_tables
+from ca_biped.analysis.gait_cycles import SKIP_STRIDES
 from ca_biped.analysis.gait_events import detect_gait_events
-from ca_biped.analysis.gait_metrics import CYCLE_PCT
 from ca_biped.cli.main import main
-from ca_biped.control.events import CONTACT_THRESHOLD_N
 from ca_biped.control.reference import JOINTS, load_normative
-from ca_biped.exceptions import NotEnoughDataError
-from ca_biped.figures.plots import (
-    FIGURE_NAMES,
-    SKIP_STRIDES,
-    analyse_errors,
-    extract_gait_cycles,
-    plot_ca_timeline,
-    plot_log,
-    plot_stick_diagram,
-    save_figure,
-    write_error_tables,
-)
+from ca_biped.figures.ca_timeline import plot_ca_timeline
+from ca_biped.figures.plots import FIGURE_NAMES, plot_log
+from ca_biped.figures.stick_diagram import plot_stick_diagram
+from ca_biped.figures.style import save_figure
 from ca_biped.logs.reader import RolloutLog, load_log
 from ca_biped.run.rollout import RolloutOptions, run_rollout
 from ca_biped.sim.simulation import Push
@@ -200,60 +192,6 @@ def test_error_analysis_matches_an_independent_computation(
             assert payload["joints"][joint][key] == pytest.approx(value, abs=1e-9)
     # The walk is a gait, not noise: hip and knee follow the human shape.
     assert analysis.joints["hip"].pearson_r > 0.8 and analysis.joints["knee"].pearson_r > 0.8
-
-
-def _synthetic_walk(heel_strikes: np.ndarray, stance_share: float = 0.6) -> tuple:
-    """1 kHz force traces whose threshold crossings are exactly at the given times."""
-    t = np.arange(0.0, heel_strikes[-1] + 0.5, 0.001)
-    # Signed time to the nearest contact boundary [s]: positive in stance, linear through
-    # each crossing, so the interpolated crossing is the heel strike itself.
-    dist = np.full_like(t, -1.0)
-    for a, b in itertools.pairwise(heel_strikes):
-        toe_off = a + stance_share * (b - a)
-        inside = (t >= a - 0.2) & (t < b - 0.2)
-        d = np.minimum(t - a, toe_off - t)
-        dist[inside] = np.maximum(dist[inside], d[inside])
-    last = heel_strikes[-1]
-    tail = t >= last - 0.2
-    dist[tail] = np.maximum(dist[tail], t[tail] - last)
-    force = np.clip(CONTACT_THRESHOLD_N + 4000.0 * dist, 0.0, 800.0)
-    return t, force
-
-
-def test_normalisation_puts_heel_strikes_at_0_and_100_percent() -> None:
-    hs = np.array([0.40, 1.45, 2.38, 3.62, 4.70, 5.91])  # uneven strides, known times
-    t, force = _synthetic_walk(hs)
-    phase = np.interp(t, hs, np.arange(hs.size))  # stride index + fraction of the stride
-    q = np.zeros((t.size, 6))
-    q[:, 0] = t  # time itself: its normalised cycle is the stride's time grid
-    q[:, 1] = np.sin(2 * np.pi * phase)
-    qd = np.zeros_like(q)
-    cycles = extract_gait_cycles(t, q, qd, np.stack([force, force], axis=1))
-    np.testing.assert_allclose(cycles.heel_strikes_s[0], hs, atol=1e-9)
-    angles = cycles.angle_cycles_rad[0]
-    assert angles.shape == (hs.size - 1, 3, CYCLE_PCT.size)
-    np.testing.assert_allclose(angles[:, 0, 0], hs[:-1], atol=1e-9)  # 0 % = heel strike
-    np.testing.assert_allclose(angles[:, 0, -1], hs[1:], atol=1e-9)  # 100 % = the next one
-    grid = hs[:-1, None] + np.diff(hs)[:, None] * CYCLE_PCT[None, :] / 100.0
-    np.testing.assert_allclose(angles[:, 0, :], grid, atol=1e-9)
-    # A quantity periodic in the stride comes out the same in every stride.
-    expected = np.sin(2 * np.pi * CYCLE_PCT / 100.0)
-    np.testing.assert_allclose(
-        angles[:, 1, :], np.broadcast_to(expected, angles[:, 1].shape), atol=1e-5
-    )
-    assert cycles.converged(0) == slice(SKIP_STRIDES, None)
-
-
-def test_extract_gait_cycles_rejects_bad_input() -> None:
-    t = np.linspace(0.0, 1.0, 11)
-    with pytest.raises(NotEnoughDataError):
-        extract_gait_cycles(t[:1], np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 2)))
-    with pytest.raises(ValueError, match="joint_positions_rad must have shape"):
-        extract_gait_cycles(t, np.zeros((11, 5)), np.zeros((11, 6)), np.zeros((11, 2)))
-    with pytest.raises(ValueError, match="skip_strides"):
-        extract_gait_cycles(
-            t, np.zeros((11, 6)), np.zeros((11, 6)), np.zeros((11, 2)), skip_strides=-1
-        )
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -1,52 +1,35 @@
-"""The ``ca-biped plot`` and ``ca-biped report`` commands: figures and a report page.
+"""The report page of several rollout logs: ``report.md`` and ``report.html``.
 
-``plot`` draws every figure of :mod:`ca_biped.figures.plots` for one log into a directory.
-``report`` does that for each of several logs (one sub-directory each) and writes one
-Markdown page, ``report.md``, and the same content as a self-contained ``report.html``,
-showing the figures with the run metadata, the gait measures and the error-analysis
-table. Neither needs a display.
+:func:`build_report` draws the figures of each log (:func:`ca_biped.figures.plots.plot_log`,
+one sub-directory each) and writes one Markdown page, ``report.md``, and the same content
+as a self-contained ``report.html``, showing the figures with the run metadata, the gait
+measures and the error-analysis table. Figures that cannot be drawn are listed with the
+reason; a log that cannot be read is reported as such, and the others still are.
 
-Figures that cannot be drawn (a log too short for a stride, a fall before the gait
-settled, missing data) are skipped with the reason on stderr and in the report. Exit
-status: 0 when at least one figure was drawn from every log; 2 (one line on stderr, no
-traceback) when a file is not a readable rollout log or gives no figure at all.
-
-This module imports matplotlib only when a command runs, so registering the commands
-costs ``ca-biped`` nothing at start-up.
+The command is :mod:`ca_biped.cli.report`.
 """
 
 from __future__ import annotations
 
-import argparse
 import html
 import math
 import os
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Final, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from ca_biped.exceptions import LogFormatError
-
-if TYPE_CHECKING:
-    from ca_biped.figures.plots import PlotResult
+from ca_biped.figures.formats import DEFAULT_DPI
+from ca_biped.figures.plots import PlotResult, plot_log
 
 __all__ = [
     "LogReport",
     "ReportFiles",
-    "add_plot_arguments",
-    "add_report_arguments",
     "build_report",
     "render_html",
     "render_markdown",
-    "run_plot",
-    "run_report",
 ]
 
-_FORMATS: Final = ("png", "svg", "pdf")  # = plots.FORMATS, repeated to avoid the import
-_DEFAULT_DPI: Final = 200
-_EXIT_OK: Final = 0
-_EXIT_ERROR: Final = 2  # as ca_biped.cli.main.EXIT_ERROR
 _WEB_FORMATS: Final = ("png", "svg")  # formats a browser shows inline
 
 _CAPTIONS: Final = {
@@ -75,84 +58,6 @@ _TITLES: Final = {
     "error_analysis": "Error analysis (chart)",
     "ca_timeline": "CA timeline",
 }
-
-
-# ----------------------------------------------------------------------------- arguments
-
-
-def _add_output_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-    p.add_argument(
-        "--format",
-        dest="formats",
-        action="extend",
-        nargs="+",
-        choices=_FORMATS,
-        metavar="FMT",
-        help="figure format(s): png, svg, pdf (default png; several allowed)",
-    )
-    p.add_argument(
-        "--dpi",
-        type=int,
-        default=_DEFAULT_DPI,
-        help=f"raster resolution [dots per inch], 150-1200 (default {_DEFAULT_DPI})",
-    )
-
-
-def add_plot_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``ca-biped plot LOG --out DIR [--format ...] [--dpi N]``."""
-    p.add_argument("log", type=Path, metavar="LOG", help="rollout log (*.mcap or *.mcap.active)")
-    _add_output_arguments(p)
-
-
-def add_report_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``ca-biped report LOGS... --out DIR [--format ...] [--title T]``."""
-    p.add_argument("logs", type=Path, nargs="+", metavar="LOG", help="rollout logs")
-    _add_output_arguments(p)
-    p.add_argument("--title", default="ca-biped rollout report", help="title of the page")
-
-
-def _formats(args: argparse.Namespace) -> tuple[str, ...]:
-    return tuple(dict.fromkeys(args.formats or ["png"]))
-
-
-def _err(message: str) -> None:
-    print(message, file=sys.stderr)
-
-
-# ----------------------------------------------------------------------------- plot
-
-
-def run_plot(args: argparse.Namespace) -> int:
-    """Run ``ca-biped plot``: all figures of one log; prints the error table."""
-    from ca_biped.figures.plots import format_error_table, plot_log
-
-    skipped: list[str] = []
-    result = plot_log(args.log, args.out, _formats(args), args.dpi, report=skipped.append)
-    if result.n_drawn == 0:
-        _err(f"ca-biped plot: error: no figure could be drawn from {args.log}: {_why(result)}")
-        return _EXIT_ERROR
-    for note in result.notes:
-        _err(f"ca-biped plot: note: {note}")
-    for line in skipped:
-        _err(f"ca-biped plot: {line}")
-    for name, files in result.figures.items():
-        print(f"{name}: {', '.join(str(f) for f in files)}")
-    if result.error_analysis is not None:
-        print(format_error_table(result.error_analysis))
-        print(f"tables: {', '.join(str(t) for t in result.tables)}")
-    print(
-        f"{result.n_drawn} of {result.n_drawn + len(result.skipped)} figures drawn into {args.out}"
-    )
-    return _EXIT_OK
-
-
-def _why(result: PlotResult) -> str:
-    """The skip reasons, each once, with the figures it applies to."""
-    by_reason: dict[str, list[str]] = {}
-    for name, reason in result.skipped.items():
-        by_reason.setdefault(reason, []).append(name)
-    return "; ".join(f"{reason} ({', '.join(names)})" for reason, names in by_reason.items())
 
 
 # ----------------------------------------------------------------------------- report
@@ -192,7 +97,7 @@ def build_report(
     log_paths: Sequence[str | Path],
     out_dir: str | Path,
     formats: Sequence[str] = ("png",),
-    dpi: int = _DEFAULT_DPI,
+    dpi: int = DEFAULT_DPI,
     title: str = "ca-biped rollout report",
     report: Callable[[str], None] | None = None,
 ) -> ReportFiles:
@@ -201,7 +106,7 @@ def build_report(
     Args:
         log_paths: Rollout logs, at least one.
         out_dir: Output directory (created if needed); gets ``report.md``, ``report.html``.
-        formats: Figure formats (see :data:`ca_biped.figures.plots.FORMATS`).
+        formats: Figure formats (see :data:`ca_biped.figures.formats.FORMATS`).
         dpi: Raster resolution [dots per inch].
         title: Title of the page.
         report: Called with a one-line message per skipped figure or unreadable log.
@@ -209,8 +114,6 @@ def build_report(
     Raises:
         ValueError: No logs, or bad formats or dpi.
     """
-    from ca_biped.figures.plots import plot_log
-
     if not log_paths:
         raise ValueError("build_report needs at least one log file")
     out = Path(out_dir)
@@ -232,7 +135,7 @@ def build_report(
             say(f"{path}: unreadable: {exc}")
             parts.append(LogReport(path, sub, None, str(exc)))
             continue
-        error = "" if result.n_drawn else f"no figure could be drawn: {_why(result)}"
+        error = "" if result.n_drawn else f"no figure could be drawn: {result.describe_skipped()}"
         if error:
             say(f"{path}: {error}")
         parts.append(LogReport(path, sub, result, error))
@@ -241,23 +144,6 @@ def build_report(
     md_path.write_text(render_markdown(parts, out, title), encoding="utf-8")
     html_path.write_text(render_html(parts, out, title), encoding="utf-8")
     return ReportFiles(md_path, html_path, tuple(parts))
-
-
-def run_report(args: argparse.Namespace) -> int:
-    """Run ``ca-biped report``."""
-    lines: list[str] = []
-    files = build_report(
-        args.logs, args.out, _formats(args), args.dpi, args.title, report=lines.append
-    )
-    for line in lines:
-        _err(f"ca-biped report: {line}")
-    drawn = sum(r.result.n_drawn for r in files.logs if r.result is not None)
-    print(f"report: {files.markdown}, {files.html} ({drawn} figures from {len(files.logs)} logs)")
-    if not files.ok:
-        bad = [str(r.log_path) for r in files.logs if r.result is None or not r.result.n_drawn]
-        _err(f"ca-biped report: error: no figure from {len(bad)} log(s): {', '.join(bad)}")
-        return _EXIT_ERROR
-    return _EXIT_OK
 
 
 # ----------------------------------------------------------------------------- content
@@ -345,6 +231,7 @@ def _rel(path: Path, root: Path) -> str:
 
 
 def _blocks(parts: Sequence[LogReport], root: Path, title: str) -> list[_Block]:
+    """The whole page: title, summary table, then one section per log."""
     from ca_biped import __version__
 
     blocks = [
@@ -355,74 +242,80 @@ def _blocks(parts: Sequence[LogReport], root: Path, title: str) -> list[_Block]:
             "from a heel strike (force-based) to the next heel strike of the same leg; the "
             "first strides of each leg are left out of the means.",
         ),
-    ]
-    summary = []
-    for r in parts:
-        if r.result is None:
-            summary.append([r.log_path.name, "unreadable", "-", "-", "0", "-"])
-            continue
-        log = r.result.log
-        res = log.result or {}
-        summary.append(
-            [
-                log.path.name,
-                log.termination,
-                _fmt(res.get("duration_s"), 2),
-                _fmt(res.get("mean_speed_mps")),
-                str(r.result.n_drawn),
-                ", ".join(r.result.skipped) or "none",
-            ]
-        )
-    blocks.append(_Block("h2", "Summary"))
-    blocks.append(
+        _Block("h2", "Summary"),
         _Block(
             "table",
             (
                 ["log", "termination", "time [s]", "speed [m/s]", "figures", "skipped"],
-                summary,
+                [_summary_row(r) for r in parts],
             ),
-        )
-    )
+        ),
+    ]
     for i, r in enumerate(parts, start=1):
         blocks.append(_Block("h2", f"{i}. {r.log_path.name}"))
-        if r.result is None:
-            blocks.append(_Block("p", f"The file could not be read: {r.error}"))
-            continue
-        result = r.result
-        for note in result.notes:
-            blocks.append(_Block("p", f"Note: {note}"))
-        blocks.append(_Block("h3", "Run"))
-        blocks.append(_Block("table", (["item", "value"], [list(x) for x in _run_rows(r)])))
-        if result.metrics is not None:
-            blocks.append(_Block("h3", "Gait measures (from the contact forces)"))
-            rows = [list(x) for x in _metrics_rows(r)]
-            blocks.append(_Block("table", (["measure", "value"], rows)))
-        if result.error_analysis is not None:
-            ea = result.error_analysis
-            blocks.append(_Block("h3", "Error analysis"))
-            blocks.append(
-                _Block(
-                    "p",
-                    f"Simulated mean cycle ({ea.n_cycles} strides) against the human mean of "
-                    f"the {ea.speed_class} class (Schwartz, Rozumalski & Trost 2008).",
-                )
+        blocks += _log_blocks(r, root)
+    return blocks
+
+
+def _summary_row(r: LogReport) -> list[str]:
+    if r.result is None:
+        return [r.log_path.name, "unreadable", "-", "-", "0", "-"]
+    log = r.result.log
+    res = log.result or {}
+    return [
+        log.path.name,
+        log.termination,
+        _fmt(res.get("duration_s"), 2),
+        _fmt(res.get("mean_speed_mps")),
+        str(r.result.n_drawn),
+        ", ".join(r.result.skipped) or "none",
+    ]
+
+
+def _log_blocks(r: LogReport, root: Path) -> list[_Block]:
+    """One log's section: notes, run, gait measures, error analysis, figures."""
+    if r.result is None:
+        return [_Block("p", f"The file could not be read: {r.error}")]
+    result = r.result
+    blocks = [_Block("p", f"Note: {note}") for note in result.notes]
+    blocks.append(_Block("h3", "Run"))
+    blocks.append(_Block("table", (["item", "value"], [list(x) for x in _run_rows(r)])))
+    if result.metrics is not None:
+        blocks.append(_Block("h3", "Gait measures (from the contact forces)"))
+        rows = [list(x) for x in _metrics_rows(r)]
+        blocks.append(_Block("table", (["measure", "value"], rows)))
+    if result.error_analysis is not None:
+        ea = result.error_analysis
+        blocks.append(_Block("h3", "Error analysis"))
+        blocks.append(
+            _Block(
+                "p",
+                f"Simulated mean cycle ({ea.n_cycles} strides) against the human mean of "
+                f"the {ea.speed_class} class (Schwartz, Rozumalski & Trost 2008).",
             )
-            blocks.append(_Block("table", _error_table(r)))
-            blocks.append(
-                _Block("links", [(t.name, _rel(t, root)) for t in result.tables]),
-            )
-        if result.skipped:
-            blocks.append(_Block("h3", "Figures not drawn"))
-            blocks.append(_Block("list", [f"{k}: {v}" for k, v in result.skipped.items()]))
-        for name, files in result.figures.items():
-            blocks.append(_Block("h3", _TITLES.get(name, name)))
-            shown = next((f for f in files if f.suffix.lstrip(".") in _WEB_FORMATS), None)
-            if shown is not None:
-                blocks.append(_Block("image", (_TITLES.get(name, name), _rel(shown, root))))
-            blocks.append(_Block("p", _CAPTIONS.get(name, "")))
-            others = [f for f in files if f is not shown]
-            if others:
-                blocks.append(_Block("links", [(f.name, _rel(f, root)) for f in others]))
+        )
+        blocks.append(_Block("table", _error_table(r)))
+        blocks.append(
+            _Block("links", [(t.name, _rel(t, root)) for t in result.tables]),
+        )
+    if result.skipped:
+        blocks.append(_Block("h3", "Figures not drawn"))
+        blocks.append(_Block("list", [f"{k}: {v}" for k, v in result.skipped.items()]))
+    for name, files in result.figures.items():
+        blocks += _figure_blocks(name, files, root)
+    return blocks
+
+
+def _figure_blocks(name: str, files: tuple[Path, ...], root: Path) -> list[_Block]:
+    """A figure's heading, its inline image (the first web format), caption, other files."""
+    blocks = [_Block("h3", _TITLES.get(name, name))]
+    shown = next((f for f in files if f.suffix.lstrip(".") in _WEB_FORMATS), None)
+    if shown is not None:
+        blocks.append(_Block("image", (_TITLES.get(name, name), _rel(shown, root))))
+    blocks.append(_Block("p", _CAPTIONS.get(name, "")))
+    others = [f for f in files if f is not shown]
+    if others:
+        blocks.append(_Block("links", [(f.name, _rel(f, root)) for f in others]))
     return blocks
 
 
