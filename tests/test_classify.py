@@ -1,12 +1,17 @@
-"""Tests of the phase data set (ca_biped.analysis.dataset), the classification protocol and
-report (ca_biped.analysis.classify), and the ``ca-biped classify`` / ``ca-biped dataset`` commands.
+"""Tests on real rollout logs: the phase data set (ca_biped.analysis.dataset), the
+classification protocol and its report (ca_biped.analysis.classification,
+ca_biped.analysis.classification_report, ca_biped.figures.classification), and the
+``ca-biped classify`` / ``ca-biped dataset`` commands (ca_biped.cli.classify, ca_biped.cli.dataset).
 
 A module fixture runs four short rollouts through ``ca-biped dataset`` (two processes);
-everything else reads those logs.
+everything else reads those logs, which is why these tests share one file. Tests that need
+no rollout live in the file of their module (test_metrics.py, test_model_selection.py,
+test_preprocessing.py, test_training_set.py).
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import re
@@ -19,35 +24,26 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from mcap.writer import Writer
 
-from ca_biped.analysis.classify import (
+from ca_biped.analysis.classification import (
     CLASSIFIERS,
-    REPORT_NAME,
     ClassificationResult,
     ClassifyOptions,
     ClassifyWarning,
-    ELMGrid,
-    fit_standardiser,
     run_classification,
-    score_labels,
-    select_elm_hyperparameters,
 )
-from ca_biped.analysis.dataset import (
-    MANIFEST_NAME,
-    PhaseDataset,
-    PhaseDataWarning,
-    build_phase_dataset,
-    group_k_fold,
-    plan_training_set,
-)
+from ca_biped.analysis.classification_report import REPORT_NAME, format_table, write_report
+from ca_biped.analysis.dataset import PhaseDataset, PhaseDataWarning, build_phase_dataset
 from ca_biped.analysis.gait_events import detect_gait_events
+from ca_biped.analysis.model_selection import ELMGrid
+from ca_biped.cli import dataset as dataset_cli
 from ca_biped.cli.main import main
 from ca_biped.exceptions import ConfigError, LogFormatError, NotEnoughDataError
+from ca_biped.figures.classification import write_figures
 from ca_biped.logs.reader import load_log
 from ca_biped.logs.writer import PROFILE, TOPIC_ROBOT_STATE
+from ca_biped.studies.training_set import MANIFEST_NAME
 
 ROOT = Path(__file__).resolve().parents[1]
 # A grid and settings small enough for the 2-core test machine.
@@ -61,7 +57,7 @@ def log_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Four 7 s rollouts of the training-set generator, run over two processes."""
     folder = tmp_path_factory.mktemp("training_set")
     args = ["dataset", "--out", str(folder), "--count", "4", "--duration", "7"]
-    assert main([*args, "--max-slope", "2", "--jobs", "2"]) == 0
+    assert main([*args, "--max-slope", "2", "--workers", "2"]) == 0
     return folder
 
 
@@ -112,33 +108,28 @@ def test_dataset_command_writes_distinct_rollouts_and_a_manifest(
         assert log.termination == run["termination"]
 
 
-def test_plan_spreads_slopes_and_pushes(tmp_path: Path) -> None:
-    plan = plan_training_set(tmp_path, 12, duration_s=20.0, seed=3)
-    slopes = np.array([o.slope_deg for o in plan])
-    # One slope per stratum of [-4, 4]: all distinct and covering the range.
-    strata = np.floor((slopes + 4.0) / (8.0 / 12)).astype(int)
-    assert sorted(strata.tolist()) == list(range(12))
-    pushes = [o.push for o in plan if o.push is not None]
-    assert len(pushes) == 6
-    for push in pushes:
-        assert 50.0 <= abs(push.force_n) <= 100.0
-        assert 5.0 <= push.start_s <= 15.0 and push.duration_s == 0.2
-    assert len({o.log_path for o in plan}) == 12
-    assert [o.seed for o in plan] == list(range(3, 15))
-    again = plan_training_set(tmp_path, 12, duration_s=20.0, seed=3)
-    assert [o.to_dict() for o in again] == [o.to_dict() for o in plan]
-    other = plan_training_set(tmp_path, 12, duration_s=20.0, seed=4)
-    assert [o.slope_deg for o in other] != slopes.tolist()
-    with pytest.raises(ConfigError, match="count"):
-        plan_training_set(tmp_path, 0)
-    with pytest.raises(ConfigError, match="speed class 'Jogging'"):
-        plan_training_set(tmp_path, 2, speed_classes=("Jogging",))
-
-
 def test_dataset_command_refuses_to_overwrite(log_dir: Path, capsys: Any) -> None:
     args = ["dataset", "--out", str(log_dir), "--count", "4", "--duration", "7"]
     assert main([*args, "--max-slope", "2"]) == 2
     assert "already exists" in capsys.readouterr().err
+
+
+def test_jobs_is_a_deprecated_alias_of_workers(capsys: Any) -> None:
+    parser = argparse.ArgumentParser(prog="ca-biped dataset")
+    dataset_cli.add_arguments(parser)
+    assert parser.parse_args(["--out", "x"]).workers == 2
+    assert parser.parse_args(["--out", "x", "--workers", "3"]).workers == 3
+    assert capsys.readouterr().err == ""
+    assert parser.parse_args(["--out", "x", "--jobs", "3"]).workers == 3
+    assert "--jobs is deprecated; use --workers" in capsys.readouterr().err
+    assert "deprecated alias of --workers" in parser.format_help()
+
+
+def test_dataset_command_names_a_bad_worker_count(tmp_path: Path, capsys: Any) -> None:
+    args = ["dataset", "--out", str(tmp_path), "--count", "2", "--duration", "1"]
+    assert main([*args, "--workers", "0"]) == 2
+    assert "workers = 0 is out of range" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # refused before any rollout
 
 
 # ----------------------------------------------------------------------------- data set
@@ -203,67 +194,6 @@ def test_event_labels_put_each_heel_strike_at_phase_zero(
     assert checked >= 4, "the rollouts walked too little to test heel strikes"
 
 
-# ----------------------------------------------------------------------------- splits
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    st.lists(st.integers(0, 9), min_size=2, max_size=80).filter(lambda g: len(set(g)) >= 2),
-    st.integers(2, 10),
-    st.one_of(st.none(), st.integers(0, 1000)),
-)
-def test_grouped_splits_never_share_a_rollout(
-    groups: list[int], n_splits: int, seed: int | None
-) -> None:
-    labels = np.array(groups)
-    n_groups = len(set(groups))
-    if n_splits > n_groups:
-        with pytest.raises(ConfigError, match="n_splits"):
-            group_k_fold(labels, n_splits, seed=seed)
-        return
-    splits = group_k_fold(labels, n_splits, seed=seed)
-    assert len(splits) == n_splits
-    tested = np.concatenate([s.test_index for s in splits])
-    assert sorted(tested.tolist()) == list(range(labels.size))  # each sample tested once
-    for split in splits:
-        assert split.test_index.size > 0
-        assert not set(labels[split.train_index]) & set(labels[split.test_index])
-        assert set(labels[split.test_index]) == set(split.test_groups)
-        assert split.train_index.size + split.test_index.size == labels.size
-
-
-def test_grouped_splits_need_two_rollouts() -> None:
-    with pytest.raises(NotEnoughDataError, match="single rollout"):
-        group_k_fold(np.zeros(10), 2)
-
-
-# ----------------------------------------------------------------------------- metrics
-
-
-def test_scores_are_consistent_and_match_scikit_learn() -> None:
-    metrics = pytest.importorskip("sklearn.metrics", reason="cross-check needs scikit-learn")
-    rng = np.random.default_rng(0)
-    truth = rng.integers(0, 7, 500)  # class 7 never true ...
-    predicted = np.where(rng.uniform(size=500) < 0.7, truth, rng.integers(0, 8, 500))
-    scores = score_labels(truth, predicted)
-    assert scores.accuracy == pytest.approx(np.trace(scores.confusion) / scores.confusion.sum())
-    assert scores.confusion.sum() == scores.n == 500
-    assert scores.macro_f1 == pytest.approx(metrics.f1_score(truth, predicted, average="macro"))
-    np.testing.assert_allclose(
-        scores.recall[:7],
-        metrics.recall_score(truth, predicted, labels=list(range(7)), average=None),
-    )
-    assert np.isnan(scores.recall[7])  # ... so its recall is undefined
-    with pytest.raises(ValueError, match="label -1"):
-        score_labels([0, -1], [0, 1])
-
-
-def test_standardiser_handles_constant_columns() -> None:
-    X = np.array([[1.0, 5.0], [3.0, 5.0]])
-    scaler = fit_standardiser(X)
-    np.testing.assert_allclose(scaler.transform(X), [[-1.0, 0.0], [1.0, 0.0]])
-
-
 # ----------------------------------------------------------------------------- classification
 
 
@@ -314,36 +244,22 @@ def test_folds_hold_out_whole_rollouts(result: ClassificationResult) -> None:
 def test_the_hyper_parameter_search_sees_training_rollouts_only(
     dataset: PhaseDataset, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import ca_biped.analysis.classify as classify
+    import ca_biped.analysis.classification as classification
 
     seen: list[set[int]] = []
-    original = classify.select_elm_hyperparameters
+    original = classification.select_elm_hyperparameters
 
     def spy(X: Any, y: Any, groups: Any, *args: Any, **kwargs: Any) -> Any:
         seen.append(set(np.asarray(groups).tolist()))
         return original(X, y, groups, *args, **kwargs)
 
-    monkeypatch.setattr(classify, "select_elm_hyperparameters", spy)
+    monkeypatch.setattr(classification, "select_elm_hyperparameters", spy)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ClassifyWarning)
         out = run_classification(dataset, ClassifyOptions(folds=2, classifiers=("elm",), **FAST))
     assert len(seen) == len(out.splits) == 2
     for groups, split in zip(seen, out.splits, strict=True):
         assert not groups & set(split.test_groups)
-
-
-def test_selection_prefers_fewest_hidden_nodes_among_ties() -> None:
-    rng = np.random.default_rng(1)
-    X = rng.normal(size=(300, 2))
-    y = (X[:, 0] > 0).astype(int) + 2 * (X[:, 0] > 5)  # separable by one feature
-    X[:, 0] *= 10.0  # well separated: every candidate is right
-    groups = np.repeat([0, 1, 2], 100)
-    grid = ELMGrid(n_hidden=(60, 20, 40), activation=("sigmoid",), C=(1e3,), tolerance=0.01)
-    chosen = select_elm_hyperparameters(X, y, groups, grid, inner_folds=3)
-    assert chosen.inner_folds == 3 and len(chosen.points) == 3
-    assert chosen.chosen["n_hidden"] == 20
-    single = select_elm_hyperparameters(X, y, np.zeros(300), grid)
-    assert single.inner_folds == 0 and "no inner cross-validation" in single.note
 
 
 def test_classify_command_end_to_end(log_dir: Path, tmp_path: Path, capsys: Any) -> None:
@@ -363,6 +279,27 @@ def test_classify_command_end_to_end(log_dir: Path, tmp_path: Path, capsys: Any)
         scores = c["vs_ca"] or c["vs_events"]
         confusion = np.array(scores["confusion"])
         assert scores["accuracy"] == pytest.approx(np.trace(confusion) / confusion.sum())
+
+
+def test_the_table_lists_every_classifier_and_target(result: ClassificationResult) -> None:
+    table = format_table(result.report)
+    for fs, fs_report in result.report["feature_sets"].items():
+        for c in fs_report["classifiers"].values():
+            assert re.search(rf"^{re.escape(fs)} +{re.escape(c['label'])} ", table, re.M)
+    assert table.count("\ntarget ") == len(result.report["targets"]) > 0
+
+
+def test_figures_are_drawn_again_from_a_saved_report(
+    result: ClassificationResult, tmp_path: Path
+) -> None:
+    saved = write_report(result.report, tmp_path / "first")
+    report = json.loads(saved.read_text())
+    assert report["feature_sets"].keys() == result.report["feature_sets"].keys()
+    written = write_figures(report, tmp_path / "again")
+    names = {p.name for p in written}
+    assert {"fig2_accuracy.png", "elm_speed_accuracy.png"} <= names
+    assert {"confusion_kinematic_contacts.png", "confusion_events_kinematic.png"} <= names
+    assert all(p.read_bytes().startswith(b"\x89PNG") for p in written)
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -1,4 +1,4 @@
-"""Gait-phase data sets from rollout logs, grouped splits, and a training-set generator.
+"""Gait-phase data sets from rollout logs: per-leg features and labels, one group per log.
 
 Samples
 -------
@@ -34,33 +34,21 @@ Labels (sub-phase codes 0..7 = IC, LR, MSt, TSt, PSw, ISw, MSw, TSw):
 Samples without a CA code (before the first ``/ca/phase`` message) are dropped, and so
 are samples with non-finite features (with a :class:`PhaseDataWarning` naming the log).
 
-Splits
-------
-Samples are grouped by rollout (one group per log file). :func:`group_k_fold` never puts
-samples of one rollout in both the training and the test part of a split.
-
-Training set
-------------
-:func:`plan_training_set` and :func:`make_training_set` run a set of varied rollouts
-(distinct slopes, pushes, speed classes) in parallel processes; ``ca-biped dataset``
-is the command line for it.
+Every sample keeps its rollout as its group (one group per log file), for the grouped
+splits of :mod:`ca_biped.analysis.model_selection`. The logs themselves come from
+``ca-biped dataset`` (:mod:`ca_biped.studies.training_set`) or any other rollouts.
 """
 
 from __future__ import annotations
 
-import argparse
-import math
-import multiprocessing
 import warnings
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-import orjson
 
 from ca_biped import constants as C
 from ca_biped.analysis.gait_events import (
@@ -69,34 +57,25 @@ from ca_biped.analysis.gait_events import (
 )
 from ca_biped.ca.rules import SubPhase
 from ca_biped.control.events import CONTACT_THRESHOLD_N
-from ca_biped.exceptions import CaBipedError, ConfigError, LogFormatError, NotEnoughDataError
+from ca_biped.exceptions import ConfigError, LogFormatError, NotEnoughDataError
 
 if TYPE_CHECKING:
     from ca_biped.logs.reader import RolloutLog
 
-# ca_biped.logs.reader (mcap, mujoco) and ca_biped.analysis.gait_metrics (scipy.stats) are imported
-# where used: the ``ca-biped`` command line imports this module for its argument parser,
-# and every command would pay for them at start-up.
+# ca_biped.logs.reader (mcap) is imported where used: the ``ca-biped`` command line imports
+# this module when it starts, and every command would pay for it.
 
 __all__ = [
     "CONTACT_FEATURES",
     "KINEMATIC_FEATURES",
     "LEG_CHOICES",
-    "MANIFEST_NAME",
     "N_PHASES",
     "PHASE_NAMES",
     "PhaseDataWarning",
     "PhaseDataset",
     "RolloutInfo",
-    "Split",
-    "TrainingRun",
-    "add_dataset_arguments",
     "build_phase_dataset",
     "expand_log_paths",
-    "group_k_fold",
-    "make_training_set",
-    "plan_training_set",
-    "run_dataset_command",
 ]
 
 #: Short names of the sub-phase classes, indexed by code.
@@ -114,8 +93,6 @@ KINEMATIC_FEATURES: Final[tuple[str, ...]] = (
 CONTACT_FEATURES: Final[tuple[str, ...]] = ("this_foot_contact", "other_foot_contact")
 #: Which legs' samples form the classification target.
 LEG_CHOICES: Final[tuple[str, ...]] = ("both", "left", "right")
-#: File written by :func:`make_training_set` next to the logs.
-MANIFEST_NAME: Final = "training_set.json"
 
 _LEG_BIT: Final = 0b1000
 _SUB_MASK: Final = 0b0111
@@ -354,7 +331,8 @@ def _event_labels(
     return labels, (strikes[0], strikes[1])
 
 
-def _samples_from_log(log: RolloutLog, threshold_n: float, notes: list[str]) -> _LogSamples:
+def _checked_arrays(log: RolloutLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint angles [rad], velocities [rad/s] and CA codes of a log, after shape checks."""
     path = log.path
     n = log.n_samples
     if n == 0:
@@ -372,6 +350,17 @@ def _samples_from_log(log: RolloutLog, threshold_n: float, notes: list[str]) -> 
             f"{path}: joint order {tuple(log.joint_names)} is not the expected {C.JOINT_NAMES}"
         )
     _check_ca_codes(path, codes)
+    return q, dq, codes
+
+
+def _usable_rows(
+    log: RolloutLog, q: np.ndarray, dq: np.ndarray, codes: np.ndarray, notes: list[str]
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """(kept rows, rows with a CA code, number of rows with non-finite joint data).
+
+    Kept rows have a CA code and finite joint data.
+    """
+    path = log.path
     has_code = np.all(codes >= 0, axis=1)
     if not has_code.any():
         raise LogFormatError(
@@ -383,63 +372,71 @@ def _samples_from_log(log: RolloutLog, threshold_n: float, notes: list[str]) -> 
     if non_finite:
         first = int(np.flatnonzero(~finite)[0])
         notes.append(
-            f"{path}: dropped {non_finite} of {n} samples with non-finite (NaN or inf) joint "
-            f"angles or velocities, the first at t = {log.time_s[first]:.3f} s"
+            f"{path}: dropped {non_finite} of {log.n_samples} samples with non-finite (NaN or "
+            f"inf) joint angles or velocities, the first at t = {log.time_s[first]:.3f} s"
         )
     keep = has_code & finite
     if not keep.any():
         raise LogFormatError(f"{path}: no sample has both a CA code and finite joint data")
+    return keep, has_code, non_finite
 
-    event, strikes = _event_labels(log, np.asarray(log.time_s), threshold_n, notes)
-    contacts = np.asarray(log.foot_in_contact, dtype=np.float64)
-    time = np.asarray(log.time_s, dtype=np.float64)[keep]
-    q, dq, codes, event, contacts = q[keep], dq[keep], codes[keep], event[keep], contacts[keep]
-    parts = []
-    for k in range(2):
-        parts.append(
-            (
-                _mirror(q, dq, k),
-                contacts[:, [k, 1 - k]],
-                (codes[:, k].astype(np.int64) & _SUB_MASK),
-                event[:, k],
-                np.full(time.size, k, dtype=np.int64),
-                time,
-            )
-        )
+
+def _rollout_info(
+    log: RolloutLog,
+    keep: np.ndarray,
+    has_code: np.ndarray,
+    non_finite: int,
+    strikes: tuple[int, int],
+    event: np.ndarray,
+    notes: list[str],
+) -> RolloutInfo:
+    """What the log contributes; notes a fall or an unusual termination."""
     run = log.run
     termination = log.termination
     if termination == "fell":
         notes.append(
-            f"{path}: the rollout fell ({(log.result or {}).get('reason', 'no reason given')}); "
+            f"{log.path}: the rollout fell "
+            f"({(log.result or {}).get('reason', 'no reason given')}); "
             "its data up to the fall is used"
         )
     elif termination not in ("completed", "interrupted"):
-        notes.append(f"{path}: rollout termination {termination!r}; its data is used as logged")
+        notes.append(f"{log.path}: rollout termination {termination!r}; its data is used as logged")
     push = run.get("push")
-    info = RolloutInfo(
-        path=str(path),
+    return RolloutInfo(
+        path=str(log.path),
         seed=None if run.get("seed") is None else int(run["seed"]),
         slope_deg=None if run.get("slope_deg") is None else float(run["slope_deg"]),
         push=push if isinstance(push, dict) else None,
         speed_class=None if run.get("speed_class") is None else str(run["speed_class"]),
         termination=termination,
-        logged_samples=n,
+        logged_samples=log.n_samples,
         no_ca_code=int(np.count_nonzero(~has_code)),
         non_finite=non_finite,
-        used_samples=int(time.size),
+        used_samples=int(np.count_nonzero(keep)),
         heel_strikes=strikes,
         event_unlabelled=(
             int(np.count_nonzero(event[:, 0] < 0)),
             int(np.count_nonzero(event[:, 1] < 0)),
         ),
     )
+
+
+def _samples_from_log(log: RolloutLog, threshold_n: float, notes: list[str]) -> _LogSamples:
+    q, dq, codes = _checked_arrays(log)
+    keep, has_code, non_finite = _usable_rows(log, q, dq, codes, notes)
+    event, strikes = _event_labels(log, np.asarray(log.time_s), threshold_n, notes)
+    contacts = np.asarray(log.foot_in_contact, dtype=np.float64)
+    time = np.asarray(log.time_s, dtype=np.float64)[keep]
+    q, dq, codes, event, contacts = q[keep], dq[keep], codes[keep], event[keep], contacts[keep]
+    info = _rollout_info(log, keep, has_code, non_finite, strikes, event, notes)
+    legs = range(2)
     return _LogSamples(
-        kinematic=np.vstack([p[0] for p in parts]),
-        contacts=np.vstack([p[1] for p in parts]),
-        ca_label=np.concatenate([p[2] for p in parts]),
-        event_label=np.concatenate([p[3] for p in parts]),
-        leg=np.concatenate([p[4] for p in parts]),
-        time_s=np.concatenate([p[5] for p in parts]),
+        kinematic=np.vstack([_mirror(q, dq, k) for k in legs]),
+        contacts=np.vstack([contacts[:, [k, 1 - k]] for k in legs]),
+        ca_label=np.concatenate([codes[:, k].astype(np.int64) & _SUB_MASK for k in legs]),
+        event_label=np.concatenate([event[:, k] for k in legs]),
+        leg=np.concatenate([np.full(time.size, k, dtype=np.int64) for k in legs]),
+        time_s=np.concatenate([time for _ in legs]),
         info=info,
     )
 
@@ -538,340 +535,3 @@ def build_phase_dataset(
         rollouts=infos,
         warnings=tuple(notes),
     )
-
-
-# ----------------------------------------------------------------------------- splits
-
-
-class Split(NamedTuple):
-    """One fold of a grouped cross-validation."""
-
-    train_index: np.ndarray  # row indices of the training part
-    test_index: np.ndarray  # row indices of the test part
-    test_groups: tuple[int, ...]  # the groups (rollouts) held out
-
-
-def group_k_fold(groups: npt.ArrayLike, n_splits: int, seed: int | None = None) -> list[Split]:
-    """K-fold cross-validation over groups: each group is tested exactly once.
-
-    Groups are assigned to folds largest first, each to the fold with the fewest samples
-    so far (lowest fold index on ties), which balances the folds' sizes; ``seed``
-    shuffles the order of equally large groups. No group ever appears in both the
-    training and the test part of a split.
-
-    Args:
-        groups: (n,) group label of every sample (any hashable, sortable values).
-        n_splits: Number of folds, 2 <= n_splits <= number of groups.
-        seed: Seed of the tie-breaking shuffle; None keeps the sorted group order.
-
-    Raises:
-        NotEnoughDataError: Fewer than two groups (nothing can be held out).
-        ConfigError: ``n_splits`` out of range.
-    """
-    labels = np.asarray(groups)
-    if labels.ndim != 1:
-        raise ValueError(f"groups must be 1-D, got shape {labels.shape}")
-    unique, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
-    if unique.size < 2:
-        raise NotEnoughDataError(
-            f"grouped cross-validation needs at least 2 groups (rollouts), got {unique.size}: "
-            "with a single rollout no held-out rollout is possible"
-        )
-    if (
-        isinstance(n_splits, bool)
-        or not isinstance(n_splits, (int, np.integer))
-        or not 2 <= n_splits <= unique.size
-    ):
-        raise ConfigError(
-            f"n_splits = {n_splits!r} is out of range; valid: an integer from 2 to the number "
-            f"of groups ({unique.size})"
-        )
-    order = np.arange(unique.size)
-    if seed is not None:
-        order = np.random.default_rng(seed).permutation(unique.size)
-    # Stable sort by size, largest first: equal sizes keep the (shuffled) order.
-    order = order[np.argsort(-counts[order], kind="stable")]
-    load = np.zeros(n_splits, dtype=np.int64)
-    fold_of_group = np.empty(unique.size, dtype=np.int64)
-    for g in order:
-        fold = int(np.argmin(load))
-        fold_of_group[g] = fold
-        load[fold] += counts[g]
-    fold_of_sample = fold_of_group[inverse]
-    splits = []
-    for fold in range(n_splits):
-        test = fold_of_sample == fold
-        held_out = tuple(unique[fold_of_group == fold].tolist())
-        splits.append(Split(np.flatnonzero(~test), np.flatnonzero(test), held_out))
-    return splits
-
-
-# ----------------------------------------------------------------------------- training set
-
-
-class TrainingRun(NamedTuple):
-    """Outcome of one rollout of a training set."""
-
-    path: str
-    seed: int
-    slope_deg: float
-    push: dict[str, float] | None
-    speed_class: str
-    duration_s: float  # simulated time actually run (shorter than planned after a fall) [s]
-    termination: str
-    strides: int
-    reason: str
-
-
-def _log_name(index: int, seed: int, slope: float, speed: str, duration: float, push: Any) -> str:
-    name = f"train{index:03d}_seed{seed}_{slope:+.2f}deg_{speed}_{duration:g}s"
-    if push is not None:
-        name += f"_push{push.force_n:+.0f}N-at{push.start_s:.2f}s"
-    return name + ".mcap"
-
-
-def plan_training_set(
-    out_dir: str | Path,
-    count: int = 12,
-    *,
-    duration_s: float = 20.0,
-    seed: int = 0,
-    max_slope_deg: float = 4.0,
-    push_force_range_n: tuple[float, float] = (50.0, 100.0),
-    push_duration_s: float = 0.2,
-    speed_classes: Sequence[str] = ("Free",),
-    log_rate_hz: float = 100.0,
-    overwrite: bool = False,
-) -> list[Any]:
-    """The rollouts of a varied training set, as ``RolloutOptions``.
-
-    Every rollout gets its own slope: the range ``[-max_slope_deg, max_slope_deg]`` is
-    cut into ``count`` equal strata and each rollout draws one point from its own
-    stratum (the strata shuffled). Distinct slopes matter: the controller's start is
-    deterministic, so two rollouts on the same slope repeat each other exactly until a
-    push, and held out against each other they would inflate the test scores. Every
-    other rollout (in shuffled order) is pushed once on the trunk for
-    ``push_duration_s``, forward or backward with a magnitude drawn from
-    ``push_force_range_n``, at a time drawn from the middle half of the rollout
-    (rollouts shorter than 4 s are not pushed). Speed classes are used in turn. The
-    controller seeds are ``seed + index``.
-
-    Raises:
-        ConfigError: Out-of-range arguments.
-    """
-    from ca_biped.control.reference import SPEED_CLASSES
-    from ca_biped.run.rollout import RolloutOptions
-    from ca_biped.sim.simulation import Push
-
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ConfigError(f"count must be an integer >= 1, got {count!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
-    if not (math.isfinite(max_slope_deg) and 0.0 <= max_slope_deg <= C.MAX_ABS_SLOPE_DEG):
-        raise ConfigError(
-            f"max_slope_deg = {max_slope_deg!r} is out of range; valid: 0 to "
-            f"{C.MAX_ABS_SLOPE_DEG} deg"
-        )
-    low, high = (float(f) for f in push_force_range_n)
-    if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
-        raise ConfigError(
-            f"push_force_range_n = {push_force_range_n!r} is invalid; valid: 0 <= low <= high [N]"
-        )
-    if not speed_classes:
-        raise ConfigError(f"speed_classes is empty; valid: some of {', '.join(SPEED_CLASSES)}")
-    for speed in speed_classes:
-        if speed not in SPEED_CLASSES:
-            raise ConfigError(
-                f"speed class {speed!r} is unknown; valid: {', '.join(SPEED_CLASSES)}"
-            )
-    folder = Path(out_dir)
-    rng = np.random.default_rng([seed, count])
-    strata = rng.permutation(count)
-    pushed = np.zeros(count, dtype=bool)
-    pushed[rng.permutation(count)[1::2]] = True
-    plan = []
-    for i in range(count):
-        u = (strata[i] + rng.uniform()) / count
-        slope = round(-max_slope_deg + 2.0 * max_slope_deg * u, 2)
-        push = None
-        force = rng.uniform(low, high) * rng.choice([-1.0, 1.0])
-        start = rng.uniform(0.25, 0.75) * duration_s
-        if pushed[i] and duration_s >= 4.0 and high > 0.0:
-            push = Push(round(float(force), 1), round(float(start), 2), push_duration_s)
-        speed = speed_classes[i % len(speed_classes)]
-        plan.append(
-            RolloutOptions(
-                duration_s=duration_s,
-                seed=seed + i,
-                slope_deg=slope,
-                push=push,
-                speed_class=speed,
-                log_rate_hz=log_rate_hz,
-                log_path=folder / _log_name(i, seed + i, slope, speed, duration_s, push),
-                overwrite=overwrite,
-            )
-        )
-    return plan
-
-
-def _run_planned(options: Any) -> TrainingRun:
-    """Run one planned rollout (in a worker process)."""
-    from ca_biped.run.rollout import run_rollout
-
-    result = run_rollout(options)
-    described = options.to_dict()
-    return TrainingRun(
-        path=str(options.log_path),
-        seed=int(options.seed),
-        slope_deg=float(options.slope_deg),
-        push=described["push"],
-        speed_class=options.speed_class,
-        duration_s=float(result.duration_s),
-        termination=result.termination,
-        strides=int(result.strides),
-        reason=result.reason,
-    )
-
-
-def make_training_set(
-    plan: Sequence[Any],
-    *,
-    jobs: int = 2,
-    progress: Callable[[TrainingRun], None] | None = None,
-    manifest: str | Path | None = None,
-) -> list[TrainingRun]:
-    """Run the planned rollouts over ``jobs`` processes and write a JSON manifest.
-
-    Args:
-        plan: ``RolloutOptions`` with log paths (e.g. from :func:`plan_training_set`).
-        jobs: Worker processes, >= 1.
-        progress: Called with each finished rollout, in completion order.
-        manifest: JSON file listing the rollouts and outcomes; default
-            :data:`MANIFEST_NAME` in the folder of the first log.
-
-    Returns:
-        The outcomes, in plan order. Falls are outcomes, not errors.
-
-    Raises:
-        FileExistsError: A planned log exists and its options do not allow overwriting
-            (checked before any rollout starts).
-        CaBipedError: A rollout raised; the others still finish.
-    """
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ConfigError(f"jobs must be an integer >= 1, got {jobs!r}")
-    if not plan:
-        raise ConfigError("the training-set plan is empty")
-    for options in plan:
-        if options.log_path is None:
-            raise ConfigError(f"planned rollout {options} has no log path")
-        if options.log_path.exists() and not options.overwrite:
-            raise FileExistsError(
-                f"log {options.log_path} already exists (overwrite it with --force)"
-            )
-        options.log_path.parent.mkdir(parents=True, exist_ok=True)
-    results: list[TrainingRun | None] = [None] * len(plan)
-    failures: list[str] = []
-    if jobs == 1:
-        for i, options in enumerate(plan):
-            try:
-                results[i] = _run_planned(options)
-            except Exception as exc:  # as in the parallel case: the others still run
-                failures.append(f"{options.log_path}: {type(exc).__name__}: {exc}")
-                continue
-            if progress is not None:
-                progress(results[i])  # type: ignore[arg-type]
-    else:
-        # "spawn": the parent may hold BLAS or MuJoCo threads, which fork would copy
-        # in an undefined state.
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = {pool.submit(_run_planned, options): i for i, options in enumerate(plan)}
-            for future in as_completed(futures):
-                i = futures[future]
-                try:
-                    results[i] = future.result()
-                except Exception as exc:  # report every failed rollout, not just the first
-                    failures.append(f"{plan[i].log_path}: {type(exc).__name__}: {exc}")
-                    continue
-                if progress is not None:
-                    progress(results[i])  # type: ignore[arg-type]
-    done = [r for r in results if r is not None]
-    target = Path(manifest) if manifest is not None else plan[0].log_path.parent / MANIFEST_NAME
-    target.write_bytes(
-        orjson.dumps(
-            {
-                "rollouts": [r._asdict() for r in done],
-                "failed": failures,
-                "command": "ca-biped dataset",
-            },
-            option=orjson.OPT_INDENT_2,
-        )
-    )
-    if failures:
-        raise CaBipedError(f"{len(failures)} rollout(s) failed: " + "; ".join(failures))
-    return done
-
-
-# ----------------------------------------------------------------------------- command line
-
-
-def add_dataset_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``ca-biped dataset``."""
-    from ca_biped.control.reference import SPEED_CLASSES
-
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the logs")
-    p.add_argument("--count", type=int, default=12, metavar="N", help="rollouts (default 12)")
-    p.add_argument(
-        "--duration", type=float, default=20.0, metavar="S", help="each rollout [s] (default 20)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="seed of the plan, >= 0 (default 0)")
-    p.add_argument(
-        "--max-slope",
-        type=float,
-        default=4.0,
-        metavar="DEG",
-        help="slopes are spread over [-DEG, DEG] (default 4)",
-    )
-    p.add_argument(
-        "--speed-class",
-        action="append",
-        choices=SPEED_CLASSES,
-        dest="speed_classes",
-        metavar="CLASS",
-        help=f"speed class, repeatable, used in turn (default Free; {', '.join(SPEED_CLASSES)})",
-    )
-    p.add_argument("--jobs", type=int, default=2, metavar="J", help="processes (default 2)")
-    p.add_argument("--force", action="store_true", help="overwrite existing logs")
-
-
-def run_dataset_command(args: argparse.Namespace) -> int:
-    """Run ``ca-biped dataset``: plan, run in parallel, print one line per rollout."""
-    plan = plan_training_set(
-        args.out,
-        args.count,
-        duration_s=args.duration,
-        seed=args.seed,
-        max_slope_deg=args.max_slope,
-        speed_classes=tuple(args.speed_classes or ("Free",)),
-        overwrite=args.force,
-    )
-
-    def report(run: TrainingRun) -> None:
-        push = "no push" if run.push is None else f"push {run.push['force_n']:+g} N"
-        print(
-            f"{Path(run.path).name}: {run.termination}, {run.strides} strides, "
-            f"{run.duration_s:.1f} s, slope {run.slope_deg:+.2f} deg, {push}",
-            flush=True,
-        )
-
-    runs = make_training_set(plan, jobs=args.jobs, progress=report)
-    outcomes: dict[str, int] = {}
-    for run in runs:
-        outcomes[run.termination] = outcomes.get(run.termination, 0) + 1
-    summary = ", ".join(f"{n} {what}" for what, n in sorted(outcomes.items()))
-    print(
-        f"{len(runs)} rollouts in {args.out} ({summary}); manifest {args.out / MANIFEST_NAME}. "
-        f"Next: ca-biped classify {args.out} --out {args.out / 'classify'}"
-    )
-    return 0
