@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ca_biped.cli.common import add_workers_argument
 from ca_biped.studies.training_set import (
     MANIFEST_NAME,
     TrainingRun,
@@ -24,8 +25,6 @@ from ca_biped.studies.training_set import (
 __all__ = ["HELP", "add_arguments", "run"]
 
 HELP = "run a varied set of training rollouts (slopes, pushes) in parallel processes"
-#: Default of ``--workers``: the two processes the command has always used.
-_DEFAULT_WORKERS = 2
 
 
 class _DeprecatedJobs(argparse.Action):
@@ -70,13 +69,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="CLASS",
         help=f"speed class, repeatable, used in turn (default Free; {', '.join(SPEED_CLASSES)})",
     )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=_DEFAULT_WORKERS,
-        metavar="N",
-        help=f"processes (default {_DEFAULT_WORKERS})",
-    )
+    add_workers_argument(p, "processes for the rollouts")
     p.add_argument(
         "--jobs",
         type=int,

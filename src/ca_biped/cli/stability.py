@@ -33,6 +33,7 @@ from typing import Any, NamedTuple, TextIO
 import numpy as np
 
 from ca_biped.analysis.floquet import DEFAULT_EPS_VALUES, FloquetResult
+from ca_biped.cli.common import add_workers_argument
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.exceptions import ConfigError, SectionNotReachedError
 from ca_biped.figures.stability_figures import (
@@ -45,7 +46,7 @@ from ca_biped.figures.stability_figures import (
     plot_push_basin,
 )
 from ca_biped.studies.gait_floquet import GaitStability, analyse_gait
-from ca_biped.studies.parallel import default_workers, validate_workers
+from ca_biped.studies.parallel import validate_workers
 from ca_biped.studies.pushes import DEFAULT_PUSH_PHASES, PushThreshold, push_recovery_basin
 from ca_biped.studies.sections import SECTION_LABELS
 from ca_biped.studies.stride_map import StrideMap
@@ -74,13 +75,7 @@ _QUICK_VARIANTS = ("mass all +10%", "mass all -10%", "length thigh +10%", "lengt
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the ``stability`` options to a parser."""
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=default_workers(),
-        metavar="N",
-        help=f"processes for strides and sweeps (default: the {default_workers()} usable cores)",
-    )
+    add_workers_argument(p, "processes for strides and sweeps")
     p.add_argument(
         "--quick",
         action="store_true",

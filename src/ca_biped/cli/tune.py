@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ca_biped.cli.common import add_workers_argument
 from ca_biped.control.config import load_controller_config, save_controller_config
 from ca_biped.exceptions import ConfigError
 from ca_biped.studies.parallel import validate_workers
@@ -39,13 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--span", type=float, default=0.3, help="search half-width, fraction of each range"
     )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=2,
-        metavar="N",
-        help="processes evaluating each generation (ca_biped.studies.parallel; default 2)",
-    )
+    add_workers_argument(parser, "processes evaluating each generation")
     parser.add_argument(
         "--no-robustness", action="store_true", help="skip the +-20 %% initial-speed walks"
     )
