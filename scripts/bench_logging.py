@@ -49,7 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="simulated s (default 60)")
     parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
-    parser.add_argument("--log-rate", type=float, default=100.0, help="Hz (default 100)")
+    parser.add_argument(
+        "--log-rate",
+        type=float,
+        default=100.0,
+        help="requested rate [Hz] (default 100: every 3rd tick of the 250 Hz controller, 83.3 Hz)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--controller",

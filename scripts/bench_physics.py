@@ -6,7 +6,8 @@ closed loop as a ratio over it, measured interleaved in this one run.
   alone, in C; every performance target of the project is a ratio against it;
 * ``python loop``: one ``mj_step`` call per step from Python, what a naive loop pays;
 * ``closed loop``: the walking controller (CA scheduler + references + PD + balance, no
-  logging) driving the model (issue 4's target: >= 0.50 of bare).
+  logging, :func:`ca_biped.run.loop.run_loop` with no observer) driving the model
+  (target: >= 0.50 of bare).
 
 ``ca-biped bench`` reports these and every other figure; this script is the quick look.
 

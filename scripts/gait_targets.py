@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Measure the walking controller against the targets of issue 4 and print a table.
+"""Measure the walking controller against the walking targets of the README and print a table.
 
 Runs the default controller (or ``--config FILE``) on flat ground, unpropped, and reports:
 strides walked without falling, mean speed, cadence, stance and double-support shares,

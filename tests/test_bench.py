@@ -11,7 +11,7 @@ from ca_biped.cli.main import main
 
 def test_quick_bench_produces_every_figure(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--json", str(out)]) == 0
+    assert main(["bench", "--quick", "--json", str(out), "--workers", "2"]) == 0
     results = json.loads(out.read_text())
     for key in ("bare", "closed_loop", "logged_default", "logged_full", "reader"):
         assert key in results, key

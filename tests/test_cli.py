@@ -1,4 +1,4 @@
-"""Tests of the ``ca-biped`` command line (ca_biped.cli.main) and scripts/rollout.py."""
+"""Tests of the ``ca-biped`` command line (cli.main, cli.rollout) and scripts/rollout.py."""
 
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from ca_biped.cli.main import SUBCOMMANDS, _ProgressBar, default_log_path, main
+from ca_biped.cli.main import SUBCOMMANDS, main
+from ca_biped.cli.rollout import _ProgressBar, default_log_path
 from ca_biped.logs.reader import load_log
+from ca_biped.studies.parallel import default_workers
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -243,6 +245,20 @@ def test_subcommand_table() -> None:
         "bench",
     ]
     assert all(callable(c.add_arguments) and callable(c.run) for c in SUBCOMMANDS)
+
+
+def test_help_states_the_log_rate_used_and_the_shared_options(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["rollout", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps the help lines
+    assert "83.3 Hz" in text
+    for option in ("--out", "--seed", "--force"):
+        assert option in text
+    assert main(["bench", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--workers N" in text and "--quick" in text and "--json" in text
+    assert f"(default: the {default_workers()} usable cores)" in text
 
 
 def test_scripts_rollout_wraps_the_cli(

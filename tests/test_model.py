@@ -16,6 +16,7 @@ from ca_biped.sim.simulation import Simulation
 
 H = C.BODY_HEIGHT_M
 M = C.BODY_MASS_KG
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _body(model: mujoco.MjModel, name: str) -> int:
@@ -151,6 +152,15 @@ def test_default_path_and_hash() -> None:
     path = default_model_path()
     assert path.is_file() and path.name == "biped.xml"
     assert len(model_sha256(path)) == 64
+
+
+def test_checkout_and_packaged_model_are_byte_identical() -> None:
+    # A checkout loads models/biped.xml, an installed package its own copy: one body, two files.
+    checkout = ROOT / "models" / "biped.xml"
+    packaged = ROOT / "src" / "ca_biped" / "models" / "biped.xml"
+    assert checkout.read_bytes() == packaged.read_bytes(), (
+        f"{checkout} and {packaged} differ; edit one and copy it over the other"
+    )
 
 
 def test_missing_model_names_path(tmp_path: Path) -> None:

@@ -64,7 +64,8 @@ def test_slope_tilts_the_ground_normal(slope_deg: float) -> None:
     assert angle == pytest.approx(abs(slope_deg), abs=1e-9)
     # Uphill (positive) slopes lean the normal back, against the walking direction (+x).
     assert np.sign(-normal[0]) == np.sign(slope_deg)
-    assert sim.slope_deg == slope_deg
+    # Read back from the normal through atan2, so exact only to rounding (12.5 -> 12.4999...).
+    assert sim.slope_deg == pytest.approx(slope_deg, abs=1e-9)
 
 
 def test_sloped_floor_supports_the_standing_walker() -> None:

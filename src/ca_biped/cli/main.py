@@ -2,7 +2,10 @@
 
 Each subcommand is one :class:`Subcommand` entry in :data:`SUBCOMMANDS`: a function that adds
 its arguments to an ``argparse`` sub-parser and a function that runs it and returns the exit
-status. To add a subcommand, write those two functions and append an entry.
+status, in a module of its own (``ca_biped.cli.rollout``, ``ca_biped.cli.bench``, ...; shared
+options and the exit statuses are in :mod:`ca_biped.cli.common`). To add a subcommand, write
+those two functions and append an entry. This module holds only the top-level parser, the
+table and :func:`main`.
 
 Exit status: 0 on success (for ``rollout``: completed, fallen or interrupted rollouts),
 1 when a rollout's simulation diverged, 2 for errors (bad options, unwritable output, an
@@ -13,29 +16,23 @@ existing log without ``--force``), reported as one line on stderr without a trac
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
-from pathlib import Path
-from types import FrameType
-from typing import Any, NamedTuple, TextIO
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 from ca_biped import __version__
-from ca_biped.analysis import classify as _classify  # classify; heavy imports only when run
-from ca_biped.analysis import dataset as _phase_dataset  # dataset; heavy imports only when run
+from ca_biped.cli import bench as _bench_cli  # bench; the simulator only when run
+from ca_biped.cli import classify as _classify_cli  # classify; heavy imports only when run
+from ca_biped.cli import dataset as _dataset_cli  # dataset; heavy imports only when run
+from ca_biped.cli import plot as _plot_cli  # plot; matplotlib only when run
+from ca_biped.cli import report as _report_cli  # report; matplotlib only when run
+from ca_biped.cli import rollout as _rollout_cli  # rollout; the simulator only when run
 from ca_biped.cli import stability as _stability_cli  # stability
 from ca_biped.cli import tune as _tuning_cli  # tune; scipy and the simulator only when run
-from ca_biped.exceptions import CaBipedError, ConfigError
-from ca_biped.figures import report as _report  # plot and report; imports matplotlib only when run
+from ca_biped.cli.common import EXIT_ABORTED, EXIT_ERROR
+from ca_biped.exceptions import CaBipedError
 
-__all__ = ["SUBCOMMANDS", "Subcommand", "default_log_path", "main"]
-
-EXIT_OK = 0
-EXIT_DIVERGED = 1
-EXIT_ERROR = 2
-EXIT_ABORTED = 130
+__all__ = ["SUBCOMMANDS", "Subcommand", "main"]
 
 
 class Subcommand(NamedTuple):
@@ -47,266 +44,32 @@ class Subcommand(NamedTuple):
     run: Callable[[argparse.Namespace], int]
 
 
-# ----------------------------------------------------------------------------- rollout
-
-
-def default_log_path(
-    seed: int,
-    slope_deg: float,
-    speed_class: str,
-    duration_s: float,
-    push: tuple[float, float] | None = None,
-    folder: Path = Path("logs"),
-) -> Path:
-    """``logs/rollout_seed{seed}_{slope}deg_{speed}_{duration}s[_push{F}N-at{t}s].mcap``."""
-    name = f"rollout_seed{seed}_{slope_deg:g}deg_{speed_class}_{duration_s:g}s"
-    if push is not None:
-        name += f"_push{push[0]:g}N-at{push[1]:g}s"
-    return folder / f"{name}.mcap"
-
-
-def _add_rollout_arguments(p: argparse.ArgumentParser) -> None:
-    from ca_biped.run.rollout import SPEED_CLASSES
-
-    p.add_argument(
-        "--duration", type=float, default=20.0, metavar="S", help="simulated time [s] (default 20)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="random seed, >= 0 (default 0)")
-    p.add_argument(
-        "--slope",
-        type=float,
-        default=0.0,
-        metavar="DEG",
-        help="terrain slope [deg], uphill positive (default 0)",
-    )
-    p.add_argument(
-        "--push-force",
-        type=float,
-        metavar="N",
-        help="horizontal push on the trunk [N], forward positive",
-    )
-    p.add_argument("--push-time", type=float, metavar="S", help="push start time [s]")
-    p.add_argument(
-        "--push-duration",
-        type=float,
-        default=0.2,
-        metavar="S",
-        help="push duration [s] (default 0.2)",
-    )
-    p.add_argument(
-        "--speed-class",
-        choices=SPEED_CLASSES,
-        default="Free",
-        help="walking-speed class (default Free)",
-    )
-    p.add_argument("--config", type=Path, metavar="FILE", help="controller configuration file")
-    p.add_argument(
-        "--out",
-        type=Path,
-        metavar="FILE",
-        help="log file (default logs/rollout_seed{seed}_{slope}deg_....mcap)",
-    )
-    rate = p.add_mutually_exclusive_group()
-    rate.add_argument(
-        "--log-rate",
-        type=float,
-        default=100.0,
-        metavar="HZ",
-        help="rate of the state channels [Hz] (default 100)",
-    )
-    rate.add_argument(
-        "--full-rate", action="store_true", help="log the state at every control tick"
-    )
-    p.add_argument("--force", action="store_true", help="overwrite an existing log")
-    p.add_argument("--no-log", action="store_true", help="do not write a log")
-    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
-
-
-class _StopFlag:
-    """Set by SIGINT/SIGTERM; polled by the rollout. A second signal aborts."""
-
-    def __init__(self) -> None:
-        self.signalled: str | None = None
-
-    def __call__(self) -> bool:
-        return self.signalled is not None
-
-    def handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signalled is not None:
-            raise KeyboardInterrupt
-        self.signalled = signal.Signals(signum).name
-
-
-@contextmanager
-def _stop_on_signals(flag: _StopFlag) -> Iterator[None]:
-    if threading.current_thread() is not threading.main_thread():
-        yield  # signal handlers can only be installed from the main thread
-        return
-    previous = {s: signal.signal(s, flag.handle) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
-class _ProgressBar:
-    """A one-line progress bar on a terminal, redrawn when the percentage changes."""
-
-    def __init__(self, stream: TextIO, width: int = 30) -> None:
-        self._stream = stream
-        self._width = width
-        self._last = -1
-        self._drawn = False
-
-    def __call__(self, time_s: float, duration_s: float) -> None:
-        frac = min(1.0, max(0.0, time_s / duration_s)) if duration_s > 0 else 1.0
-        percent = int(100 * frac)
-        if percent == self._last:
-            return
-        self._last = percent
-        filled = int(self._width * frac)
-        bar = "#" * filled + "." * (self._width - filled)
-        self._stream.write(f"\r[{bar}] {percent:3d}%  t = {time_s:7.2f} s")
-        self._stream.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        if self._drawn:
-            self._stream.write("\n")
-            self._stream.flush()
-
-
-def _format_size(n_bytes: int) -> str:
-    if n_bytes < 1000:
-        return f"{n_bytes} B"
-    if n_bytes < 1_000_000:
-        return f"{n_bytes / 1e3:.1f} kB"
-    return f"{n_bytes / 1e6:.2f} MB"
-
-
-def _summary_line(result: Any) -> str:
-    if result.fell:
-        outcome = f"fell ({result.reason})"
-    elif result.termination == "completed":
-        outcome = "did not fall"
-    else:
-        outcome = f"{result.termination} ({result.reason})"
-    log = (
-        "no log"
-        if result.log_path is None
-        else (f"log {result.log_path} ({_format_size(result.log_bytes)})")
-    )
-    return (
-        f"{result.termination}: {result.strides} strides, distance {result.distance_m:.3f} m, "
-        f"mean speed {result.mean_speed_mps:.3f} m/s, cadence "
-        f"{result.cadence_steps_per_min:.1f} steps/min, {outcome}, "
-        f"t = {result.duration_s:.3f} s; {log}"
-    )
-
-
-def _run_rollout(args: argparse.Namespace) -> int:
-    from ca_biped.run.rollout import RolloutOptions, run_rollout
-    from ca_biped.sim.simulation import Push
-
-    if (args.push_force is None) != (args.push_time is None):
-        given = "--push-force" if args.push_time is None else "--push-time"
-        needed = "--push-time" if args.push_time is None else "--push-force"
-        raise ConfigError(f"{given} needs {needed} as well (a push has a force and a start time)")
-    push = None
-    if args.push_force is not None:
-        push = Push(args.push_force, args.push_time, args.push_duration)
-    if args.no_log and args.out is not None:
-        raise ConfigError("--no-log and --out exclude each other")
-    log_path: Path | None = None
-    if not args.no_log:
-        if args.out is not None:
-            log_path = args.out
-        else:
-            log_path = default_log_path(
-                args.seed,
-                args.slope,
-                args.speed_class,
-                args.duration,
-                None if push is None else (push.force_n, push.start_s),
-            )
-    options = RolloutOptions(
-        duration_s=args.duration,
-        seed=args.seed,
-        slope_deg=args.slope,
-        push=push,
-        speed_class=args.speed_class,
-        controller_config=args.config,
-        log_rate_hz=None if args.full_rate else args.log_rate,
-        log_path=log_path,
-        overwrite=args.force,
-    )
-    if log_path is not None:
-        if log_path.exists() and not args.force:
-            raise FileExistsError(f"log {log_path} already exists (overwrite it with --force)")
-        if args.out is None:
-            log_path.parent.mkdir(parents=True, exist_ok=True)
-        elif not log_path.parent.is_dir():
-            raise FileNotFoundError(f"output directory {log_path.parent} does not exist")
-    flag = _StopFlag()
-    bar = None if args.quiet or not sys.stderr.isatty() else _ProgressBar(sys.stderr)
-    try:
-        with _stop_on_signals(flag):
-            result = run_rollout(options, progress=bar, should_stop=flag)
-    finally:
-        if bar is not None:
-            bar.close()
-    if not args.quiet:
-        print(_summary_line(result))
-    return EXIT_DIVERGED if result.termination == "diverged" else EXIT_OK
-
-
-# ----------------------------------------------------------------------------- main
-
-
 #: The subcommands, in ``--help`` order.
-def _bench_arguments(parser: argparse.ArgumentParser) -> None:
-    from ca_biped.studies import bench
-
-    bench.add_arguments(parser)
-
-
-def _bench_run(args: argparse.Namespace) -> int:
-    from ca_biped.studies import bench
-
-    return bench.run(args)
-
-
 SUBCOMMANDS: list[Subcommand] = [
-    Subcommand(
-        "rollout",
-        "run one headless rollout and log it to MCAP",
-        _add_rollout_arguments,
-        _run_rollout,
-    ),
+    Subcommand("rollout", _rollout_cli.HELP, _rollout_cli.add_arguments, _rollout_cli.run),
     Subcommand(
         "plot",
         "draw the figures of one rollout log (no display needed)",
-        _report.add_plot_arguments,
-        _report.run_plot,
+        _plot_cli.add_arguments,
+        _plot_cli.run,
     ),
     Subcommand(
         "report",
         "figures of several rollout logs and one Markdown/HTML report page",
-        _report.add_report_arguments,
-        _report.run_report,
+        _report_cli.add_arguments,
+        _report_cli.run,
     ),
     Subcommand(
         "classify",
         "train and score the ELM sub-phase classifier and baselines against the CA on logs",
-        _classify.add_classify_arguments,
-        _classify.run_classify_command,
+        _classify_cli.add_arguments,
+        _classify_cli.run,
     ),
     Subcommand(
         "dataset",
         "run a varied set of training rollouts (slopes, pushes) in parallel processes",
-        _phase_dataset.add_dataset_arguments,
-        _phase_dataset.run_dataset_command,
+        _dataset_cli.add_arguments,
+        _dataset_cli.run,
     ),
     Subcommand(
         "stability",
@@ -320,12 +83,7 @@ SUBCOMMANDS: list[Subcommand] = [
         _tuning_cli.add_arguments,
         _tuning_cli.run,
     ),
-    Subcommand(
-        "bench",
-        "measure every performance figure as a ratio to bare mj_step, in one run",
-        _bench_arguments,
-        _bench_run,
-    ),
+    Subcommand("bench", _bench_cli.HELP, _bench_cli.add_arguments, _bench_cli.run),
 ]
 
 

@@ -1,7 +1,7 @@
 """The walking controller's parameters: one frozen, validated config, stored as JSON.
 
 The tuned defaults ship as ``ca_biped/data/controller_default.json`` (written by
-``ca-biped tune`` / ``scripts/tune_controller.py``); :func:`load_controller_config` with no
+``ca-biped tune``, :mod:`ca_biped.cli.tune`); :func:`load_controller_config` with no
 argument reads them.
 """
 

@@ -29,7 +29,7 @@ from mcap.stream_reader import breakup_chunk
 
 from ca_biped import constants as C
 from ca_biped.exceptions import LogFormatError
-from ca_biped.logs.writer import (
+from ca_biped.logs.format import (
     ACTIVE_SUFFIX,
     PROFILE,
     TOPIC_PHASE,

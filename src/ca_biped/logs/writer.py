@@ -52,6 +52,19 @@ from ca_biped import constants as C
 from ca_biped.control.interface import ControllerTelemetry, LegPhase
 from ca_biped.logs import schemas as S
 from ca_biped.logs.fast_writer import FastMessageWriter
+from ca_biped.logs.format import (
+    ACTIVE_SUFFIX,
+    LOG_FORMAT_VERSION,
+    PROFILE,
+    TOPIC_JOINT_STATES,
+    TOPIC_PHASE,
+    TOPIC_ROBOT_STATE,
+    TOPIC_SCENE,
+    TOPIC_TF,
+    TOPIC_TRANSITIONS,
+    TOPICS,
+    active_path_for,
+)
 from ca_biped.sim.simulation import Simulation
 
 __all__ = [
@@ -63,29 +76,6 @@ __all__ = [
     "active_path_for",
     "encode_metadata",
 ]
-
-#: MCAP header profile that marks a ca-biped rollout log.
-PROFILE: Final = "ca-biped"
-#: Version of the log layout (channels, fields, metadata keys); bump on incompatible change.
-LOG_FORMAT_VERSION: Final = 1
-#: Suffix of a log that is still being written (or was never finished).
-ACTIVE_SUFFIX: Final = ".active"
-
-TOPIC_TF: Final = "/tf"
-TOPIC_SCENE: Final = "/scene"
-TOPIC_JOINT_STATES: Final = "/joint_states"
-TOPIC_ROBOT_STATE: Final = "/robot_state"
-TOPIC_PHASE: Final = "/ca/phase"
-TOPIC_TRANSITIONS: Final = "/ca/transitions"
-#: Topic -> schema name, in registration order.
-TOPICS: Final[dict[str, str]] = {
-    TOPIC_TF: "foxglove.FrameTransforms",
-    TOPIC_SCENE: "foxglove.SceneUpdate",
-    TOPIC_JOINT_STATES: "foxglove.JointStates",
-    TOPIC_ROBOT_STATE: "ca_biped.RobotState",
-    TOPIC_PHASE: "ca_biped.GaitPhase",
-    TOPIC_TRANSITIONS: "ca_biped.Transition",
-}
 
 _UNITS: Final[dict[str, str]] = {
     "time": "s (timestamps: integer ns of simulation time)",
@@ -106,12 +96,6 @@ _ZERO_DURATION: Final = {"sec": 0, "nsec": 0}
 _VIEW_SCALE: Final = 1e5  # /tf and /joint_states are rounded to multiples of 1 / this
 
 
-def active_path_for(path: str | Path) -> Path:
-    """The in-progress name of a log: ``NAME.mcap`` -> ``NAME.mcap.active``."""
-    p = Path(path)
-    return p.with_name(p.name + ACTIVE_SUFFIX)
-
-
 def encode_metadata(values: Mapping[str, Any]) -> dict[str, str]:
     """MCAP metadata is string -> string: every value is stored as its JSON text.
 
@@ -126,6 +110,8 @@ def encode_metadata(values: Mapping[str, Any]) -> dict[str, str]:
 
 def _plain(value: Any) -> Any:
     """A JSON-ready copy of a value: numpy scalars/arrays, enums, paths, tuples handled."""
+    if isinstance(value, Enum) and isinstance(value, str):
+        return value.value  # a str-valued enum (a transition's cause) logs its value
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, Enum):

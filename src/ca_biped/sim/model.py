@@ -28,7 +28,8 @@ def default_model_path() -> Path:
     """Path of the default biped model.
 
     In a development checkout this is ``models/biped.xml`` at the repository root; in an
-    installed package it is the copy shipped inside ``ca_biped/models``.
+    installed package it is the copy shipped inside ``ca_biped/models`` (a test keeps the
+    two files byte-identical).
     """
     checkout = Path(__file__).resolve().parents[3] / "models" / _MODEL_FILE
     if checkout.is_file():

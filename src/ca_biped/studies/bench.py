@@ -5,11 +5,13 @@ so each throughput is measured interleaved with the bare-physics reference (bare
 bare, loop, ...) and reported as the median of the per-pair ratios, besides the medians of
 the raw figures.
 
-Figures (issue 9): bare ``mj_step`` throughput (the reference, 1.0); the closed loop
-without logging, with MCAP logging at the default rate and at full rate; the real-time
-factor of the default rollout; log size per simulated minute; the reader's throughput;
-ELM vs RBF SVM vs linear training/prediction time and accuracy on one data set; the wall
-time of a Floquet computation and of the slope sweep with 1 and 2 workers.
+Figures: bare ``mj_step`` throughput (the reference, 1.0); the closed loop without
+logging (:func:`ca_biped.run.loop.run_loop` with no observer: the loop every rollout and
+study runs, nothing added), with MCAP logging at the default rate and at full rate; the
+real-time factor of the default rollout; log size per simulated minute; the reader's
+throughput; ELM vs RBF SVM vs linear training/prediction time and accuracy on one data set;
+the wall time of a Floquet computation and of the slope sweep with 1 and N workers
+(``--workers``, default the usable cores). The command line is :mod:`ca_biped.cli.bench`.
 
 ``--quick`` shortens everything so the whole command takes well under a minute (CI runs
 it, asserting only that every figure is produced, never a timing).
@@ -17,12 +19,9 @@ it, asserting only that every figure is produced, never a timing).
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import statistics
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -35,15 +34,17 @@ import numpy as np
 from ca_biped import __version__
 from ca_biped.control.config import load_controller_config
 from ca_biped.control.walking import CAWalkingController
+from ca_biped.exceptions import SimulationDivergedError
+from ca_biped.run.loop import run_loop
 from ca_biped.sim.model import build_model
 from ca_biped.sim.simulation import Simulation
+from ca_biped.studies.parallel import validate_workers
 
 __all__ = [
-    "add_arguments",
     "bare_steps_per_s",
     "closed_loop_steps_per_s",
+    "format_table",
     "machine_info",
-    "run",
     "run_benchmarks",
 ]
 
@@ -79,17 +80,24 @@ def bare_steps_per_s(steps: int) -> float:
 
 
 def closed_loop_steps_per_s(seconds: float) -> float:
-    """Walking closed loop (CA + references + PD + balance), no logging [steps/s]."""
+    """Walking closed loop (CA + references + PD + balance), no logging [steps/s].
+
+    The one stepping loop with no observer, so the figure is what every rollout and study
+    pays before it adds a log or a recorder (its fall check included). A fall ends the run
+    early; the figure is the steps taken over the time they took either way.
+
+    Raises:
+        SimulationDivergedError: The walk diverged (its timing would mean nothing).
+    """
     sim = Simulation()
     controller = CAWalkingController(load_controller_config())
     controller.reset(sim, np.random.default_rng(0))
-    n = controller.control_period_steps
-    end = round(seconds / sim.timestep_s)
     start = time.perf_counter()
-    while sim.step_count < end:
-        controller.update(sim)
-        sim.step(n)
-    return sim.step_count / (time.perf_counter() - start)
+    outcome = run_loop(sim, controller, seconds)
+    elapsed = time.perf_counter() - start
+    if outcome.termination == "diverged":
+        raise SimulationDivergedError(outcome.duration_s, outcome.reason)
+    return outcome.steps / elapsed
 
 
 def _logged_rate(seconds: float, log_rate_hz: float | None, folder: Path) -> tuple[float, int]:
@@ -152,9 +160,9 @@ def _classifier_timings(folder: Path, quick: bool) -> list[dict[str, Any]]:
     standardised features for every classifier. The SVM needs scikit-learn (the optional
     ``baselines`` extra); without it that row is left out.
     """
-    from ca_biped.analysis.classify import fit_standardiser
     from ca_biped.analysis.dataset import build_phase_dataset
     from ca_biped.analysis.elm import ELMClassifier, LeastSquaresClassifier
+    from ca_biped.analysis.preprocessing import fit_standardiser
     from ca_biped.run.rollout import RolloutOptions, run_rollout
 
     paths = []
@@ -201,31 +209,29 @@ def _classifier_timings(folder: Path, quick: bool) -> list[dict[str, Any]]:
     return out
 
 
-def _stability_timings(quick: bool) -> list[dict[str, Any]]:
-    """Wall time of one Floquet computation and of a slope sweep with 1 and 2 workers."""
-    from ca_biped.studies.stability import (
-        StrideMap,
-        find_gait_fixed_point,
-        gait_floquet,
-        sweep_slopes,
-    )
+def _stability_timings(quick: bool, workers: int) -> list[dict[str, Any]]:
+    """Wall time of one Floquet computation and of a slope sweep with 1 and ``workers``."""
+    from ca_biped.studies.gait_floquet import gait_floquet
+    from ca_biped.studies.stride_map import StrideMap, find_gait_fixed_point
+    from ca_biped.studies.sweeps import sweep_slopes
 
     eps = (1e-3,) if quick else (1e-4, 3e-4, 1e-3)
     slopes = (0.0, 1.0) if quick else tuple(range(-8, 9))
     stride_map = StrideMap(settle_strides=5 if quick else 20)
     settled = find_gait_fixed_point(stride_map, max_iter=3 if quick else 60)
+    counts = (1, workers) if workers > 1 else (1,)
     out = []
-    for workers in (1, 2):
+    for n in counts:
         start = time.perf_counter()
-        gait_floquet(stride_map, settled.x_star, eps, workers=workers)
+        gait_floquet(stride_map, settled.x_star, eps, workers=n)
         out.append(
             {
-                "name": f"one Floquet computation ({len(eps)} sizes), {workers} worker(s)",
+                "name": f"one Floquet computation ({len(eps)} sizes), {n} worker(s)",
                 "seconds": time.perf_counter() - start,
-                "workers": workers,
+                "workers": n,
             }
         )
-    for workers in (1, 2):
+    for n in counts:
         start = time.perf_counter()
         sweep_slopes(
             slopes,
@@ -233,23 +239,32 @@ def _stability_timings(quick: bool) -> list[dict[str, Any]]:
             floquet=not quick,
             eps_values=eps,
             max_iter=3 if quick else 60,
-            workers=workers,
+            workers=n,
         )
         out.append(
             {
-                "name": f"slope sweep ({len(slopes)} slopes), {workers} worker(s)",
+                "name": f"slope sweep ({len(slopes)} slopes), {n} worker(s)",
                 "seconds": time.perf_counter() - start,
-                "workers": workers,
-                "target": "2 workers >= 1.7x faster" if workers == 2 else "",
+                "workers": n,
+                "target": "2 workers >= 1.7x faster" if n == 2 else "",
             }
         )
     return out
 
 
 def run_benchmarks(
-    quick: bool = False, progress: Callable[[str], None] | None = None
+    quick: bool = False,
+    progress: Callable[[str], None] | None = None,
+    workers: int = 2,
 ) -> dict[str, Any]:
-    """Measure every figure; returns a JSON-serialisable dict."""
+    """Measure every figure; returns a JSON-serialisable dict.
+
+    Args:
+        quick: Short runs (a smoke test: every figure, no meaningful timing).
+        progress: Called with the name of each stage as it starts.
+        workers: The parallel figures are timed with 1 and this many processes (>= 1).
+    """
+    workers = validate_workers(workers)
     say = progress or (lambda _msg: None)
     repeats = 3 if quick else 7
     bare_steps = 5_000 if quick else 40_000
@@ -287,7 +302,7 @@ def run_benchmarks(
         say("ELM vs SVM vs linear")
         out["classifiers"] = _classifier_timings(folder, quick)
     say("stability timings")
-    out["stability"] = _stability_timings(quick)
+    out["stability"] = _stability_timings(quick, workers)
     out["targets"] = {
         "closed_loop_ratio_min": 0.50,
         "logged_default_ratio_min": 0.40,
@@ -359,19 +374,3 @@ def format_table(results: dict[str, Any]) -> str:
     ]
     lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     return "\n".join(lines)
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--quick", action="store_true", help="short smoke run (< 1 min)")
-    parser.add_argument("--json", type=Path, default=None, help="write the figures here")
-
-
-def run(args: argparse.Namespace) -> int:
-    def say(msg: str) -> None:
-        print(f"[bench] {msg} ...", file=sys.stderr, flush=True)
-
-    results = run_benchmarks(quick=args.quick, progress=say)
-    print(format_table(results))
-    if args.json is not None:
-        args.json.write_text(json.dumps(results, indent=1) + "\n")
-    return 0
