@@ -11,6 +11,7 @@ import pytest
 
 from ca_biped.analysis.gait_events import detect_gait_events
 from ca_biped.ca.rules import SubPhase, contralateral, sub_phase_of
+from ca_biped.ca.scheduler import Cause
 from ca_biped.control.config import load_controller_config
 from ca_biped.control.walking import CAWalkingController
 from ca_biped.run.recorder import WalkRecord, record_walk
@@ -84,7 +85,7 @@ def test_ca_half_cycle_relation_holds_at_every_heel_strike(
     strikes = [
         tr
         for tr in rec.transitions
-        if tr.cause == "event" and sub_phase_of(tr.to_code) == SubPhase.IC
+        if tr.cause is Cause.EVENT and sub_phase_of(tr.to_code) == SubPhase.IC
     ]
     assert len(strikes) > 2 * STRIDES
     for tr in strikes:
@@ -205,7 +206,7 @@ def test_every_confirmed_heel_strike_is_a_ca_heel_strike_of_that_tick(
                 tr.time_s
                 for tr in rec.transitions
                 if int(tr.leg) == leg
-                and tr.cause == "event"
+                and tr.cause is Cause.EVENT
                 and sub_phase_of(tr.to_code) == SubPhase.IC
             ]
         )

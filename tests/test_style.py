@@ -14,13 +14,13 @@ from ca_biped.figures.style import (
     STYLE_RC,
     SUB_PHASE_COLOURS,
     SUB_PHASE_NAMES,
+    logged_sub_phases,
     new_figure,
     phase_colour,
     phase_handles,
     phase_text_colour,
     plot_style,
     save_figure,
-    sub_phase_of,
 )
 
 
@@ -60,7 +60,7 @@ def test_plot_style_applies_only_inside() -> None:
 
 def test_sub_phases_and_their_colours() -> None:
     codes = np.array([-1, 0, 7, 8, 13, 15])  # the high bit is the leg
-    np.testing.assert_array_equal(sub_phase_of(codes), [-1, 0, 7, 0, 5, 7])
+    np.testing.assert_array_equal(logged_sub_phases(codes), [-1, 0, 7, 0, 5, 7])
     assert [phase_colour(s) for s in (0, 7)] == [SUB_PHASE_COLOURS[0], SUB_PHASE_COLOURS[7]]
     assert phase_colour(-1) == phase_colour(8) == NO_PHASE_COLOUR
     assert [phase_text_colour(s) for s in range(8)] == [

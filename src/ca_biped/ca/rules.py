@@ -101,6 +101,7 @@ __all__ = [
     "RULES",
     "SIX_STATE",
     "SIX_STATE_BOUNDARIES_PCT",
+    "SUB_PHASE_MASK",
     "GaitState",
     "GaitVariant",
     "Leg",
@@ -127,7 +128,8 @@ PERRY_BOUNDARIES_PCT: Final = (0.0, 2.0, 10.0, 30.0, 50.0, 60.0, 73.0, 87.0, 100
 SIX_STATE_BOUNDARIES_PCT: Final = (0, 10, 30, 50, 73, 87, 100)
 
 _LEG_BIT: Final = 0b1000
-_SUB_MASK: Final = 0b0111
+#: The low three bits of a state code are its sub-phase (Table 1); the high bit is the leg.
+SUB_PHASE_MASK: Final = 0b0111
 
 
 def sub_phase_of(code: int) -> int:
@@ -136,7 +138,7 @@ def sub_phase_of(code: int) -> int:
     No validation and a plain int, for the control loop; use :meth:`GaitState.from_code`
     to check a code.
     """
-    return code & _SUB_MASK
+    return code & SUB_PHASE_MASK
 
 
 class SubPhase(enum.IntEnum):
@@ -338,7 +340,7 @@ class GaitState:
     def from_code(cls, code: object, leg: Leg | int | None = None) -> GaitState:
         """Build from a code 0..15; with ``leg`` given, the code's leg bit must match."""
         value = validate_code(code, leg=leg)
-        return cls(Leg(value >> 3), SubPhase(value & _SUB_MASK))
+        return cls(Leg(value >> 3), SubPhase(value & SUB_PHASE_MASK))
 
     @classmethod
     def from_bits(cls, bits: object, leg: Leg | int | None = None) -> GaitState:
@@ -473,7 +475,7 @@ class GaitVariant:
 
     def label_of(self, code: int) -> str:
         """Short name of a code's state, e.g. ``12 -> "PSw"``."""
-        return SubPhase(validate_code(code, variant=self) & _SUB_MASK).name
+        return SubPhase(validate_code(code, variant=self) & SUB_PHASE_MASK).name
 
     def resolve_toe_off_pct(self, boundaries_pct: tuple[float, ...]) -> float:
         """Return where a toe-off puts the clock [%] for the given boundaries.
@@ -547,7 +549,7 @@ def contralateral(code: object, variant: GaitVariant = EIGHT_STATE) -> int:
 def merge_code(code: object) -> int:
     """Map an eight-state code to the six-state code (LR -> IC, PSw -> ISw)."""
     value = validate_code(code)
-    sub = value & _SUB_MASK
+    sub = value & SUB_PHASE_MASK
     if sub == SubPhase.LR:
         sub = SubPhase.IC
     elif sub == SubPhase.PSw:

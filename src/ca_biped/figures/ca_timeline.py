@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ca_biped import constants as C
+from ca_biped.ca.rules import SUB_PHASE_MASK
 from ca_biped.exceptions import NotEnoughDataError
 from ca_biped.figures.style import (
     LEG_DARK_COLOURS,
@@ -107,7 +108,9 @@ def _draw_leg(ax: Any, log: RolloutLog, k: int, leg: str, a: float, b: float) ->
     tt = np.concatenate([times, [max(b, times[-1])]])
     cc = np.concatenate([codes, codes[-1:]])
     valid = cc >= 0
-    ax.step(tt[valid], cc[valid] & 7, where="post", color=LEG_DARK_COLOURS[leg], lw=1.6)
+    ax.step(
+        tt[valid], cc[valid] & SUB_PHASE_MASK, where="post", color=LEG_DARK_COLOURS[leg], lw=1.6
+    )
     tr = log.transitions
     rows = tr[tr["leg"] == leg] if tr.size else tr
     rows = rows[(rows["time_s"] >= a) & (rows["time_s"] <= b)] if rows.size else rows
@@ -133,7 +136,7 @@ def _draw_transitions(ax: Any, rows: np.ndarray) -> None:
         if sel.size:
             ax.plot(
                 sel["time_s"],
-                sel["to_code"] & 7,
+                sel["to_code"] & SUB_PHASE_MASK,
                 ls="none",
                 marker=marker,
                 ms=6,
@@ -146,7 +149,7 @@ def _draw_transitions(ax: Any, rows: np.ndarray) -> None:
     if other.size:
         ax.plot(
             other["time_s"],
-            other["to_code"] & 7,
+            other["to_code"] & SUB_PHASE_MASK,
             ls="none",
             marker="D",
             ms=5,
@@ -163,7 +166,7 @@ def _draw_mismatches(ax: Any, bad: np.ndarray) -> None:
         if row["predicted_code"] >= 0:
             ax.plot(
                 row["time_s"],
-                row["predicted_code"] & 7,
+                row["predicted_code"] & SUB_PHASE_MASK,
                 ls="none",
                 marker="X",
                 ms=9,

@@ -17,11 +17,11 @@ from ca_biped.figures.style import (
     LEG_DARK_COLOURS,
     NO_PHASE_COLOUR,
     log_title,
+    logged_sub_phases,
     new_figure,
     phase_colour,
     phase_handles,
     plot_style,
-    sub_phase_of,
 )
 from ca_biped.logs.reader import RolloutLog
 
@@ -54,7 +54,7 @@ def plot_phase_portraits(log: RolloutLog, cycles: GaitCycles | None = None) -> F
             "no complete stride (two heel strikes of one leg) in the log "
             f"({log.time_s[-1] - log.time_s[0]:.2f} s, ended {log.termination!r})"
         )
-    have_ca = bool(np.any(sub_phase_of(log.ca_code) >= 0))
+    have_ca = bool(np.any(logged_sub_phases(log.ca_code) >= 0))
     drew_transient = False
     drew_mean = False
     with plot_style():
@@ -84,7 +84,7 @@ def _draw_panel(ax: Any, log: RolloutLog, cyc: GaitCycles, leg: int, row: int) -
     j = 3 * leg + row
     q = np.degrees(log.joint_positions[:, j])
     qd = np.degrees(log.joint_velocities[:, j])
-    sub = sub_phase_of(log.ca_code[:, leg])
+    sub = logged_sub_phases(log.ca_code[:, leg])
     hs = cyc.heel_strikes_s[leg]
     hs = hs[(hs >= t[0]) & (hs <= t[-1])]
     n = cyc.n_strides(leg)

@@ -23,11 +23,11 @@ from ca_biped.figures.style import (
     LEG_DARK_COLOURS,
     SUB_PHASE_NAMES,
     log_title,
+    logged_sub_phases,
     phase_colour,
     phase_handles,
     phase_text_colour,
     plot_style,
-    sub_phase_of,
 )
 from ca_biped.logs.reader import RolloutLog, read_attachment
 from ca_biped.sim.model import build_model
@@ -317,7 +317,7 @@ def _draw_leg(ax: Any, p: _Pose, k: int, alpha: float) -> None:
 def _draw_phase_bands(ax: Any, log: RolloutLog, frames: _Frames, band_top: float) -> None:
     """CA sub-phase of each leg against the hip's forward position, under the ground."""
     hip_x = frames.hip_x_m
-    sub = sub_phase_of(log.ca_code[frames.inside])
+    sub = logged_sub_phases(log.ca_code[frames.inside])
     for k, leg in enumerate(C.LEGS):
         y0 = band_top - (k + 1) * (_BAND_HEIGHT_M + _BAND_GAP_M)
         _draw_phase_band(ax, hip_x, sub[:, k], y0, _BAND_HEIGHT_M)

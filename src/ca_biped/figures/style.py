@@ -18,7 +18,7 @@ import numpy.typing as npt
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ca_biped.ca.rules import SubPhase
+from ca_biped.ca.rules import SUB_PHASE_MASK, SubPhase
 from ca_biped.figures.formats import DEFAULT_DPI, FORMATS, check_dpi
 from ca_biped.logs.reader import RolloutLog
 
@@ -30,13 +30,13 @@ __all__ = [
     "SUB_PHASE_COLOURS",
     "SUB_PHASE_NAMES",
     "log_title",
+    "logged_sub_phases",
     "new_figure",
     "phase_colour",
     "phase_handles",
     "phase_text_colour",
     "plot_style",
     "save_figure",
-    "sub_phase_of",
 ]
 
 #: Matplotlib settings shared by every figure (used through :func:`plot_style`).
@@ -94,7 +94,6 @@ SUB_PHASE_COLOURS: Final = (
 NO_PHASE_COLOUR: Final = "0.45"
 # Sub-phases whose colour is dark enough to need white text on it: IC, ISw, MSw, TSw.
 _DARK_PHASES: Final = frozenset({0, 5, 6, 7})
-_SUB_PHASE_MASK: Final = 0b0111  # the low 3 bits of a CA code; the high bit is the leg
 
 
 @contextmanager
@@ -138,10 +137,10 @@ def save_figure(
     return p
 
 
-def sub_phase_of(code: npt.ArrayLike) -> np.ndarray:
-    """Sub-phase 0..7 of CA codes; -1 where there is no code (a negative code)."""
+def logged_sub_phases(code: npt.ArrayLike) -> np.ndarray:
+    """Sub-phase 0..7 of logged CA codes; -1 where there is no code (a negative code)."""
     c = np.asarray(code, dtype=np.int64)
-    return np.where(c >= 0, c & _SUB_PHASE_MASK, -1)
+    return np.where(c >= 0, c & SUB_PHASE_MASK, -1)
 
 
 def phase_colour(sub: int) -> str:

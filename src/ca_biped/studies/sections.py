@@ -25,13 +25,12 @@ import mujoco
 import numpy as np
 
 from ca_biped import constants as C
-from ca_biped.ca.rules import Leg, SubPhase
-from ca_biped.ca.scheduler import Transition
+from ca_biped.ca.rules import Leg, SubPhase, sub_phase_of
+from ca_biped.ca.scheduler import Cause, Transition
 from ca_biped.exceptions import ModelError
 from ca_biped.sim.simulation import Simulation
 
 __all__ = [
-    "HEEL_STRIKE_CAUSE",
     "SECTION_LABELS",
     "SECTION_UNITS",
     "SectionCoordinates",
@@ -59,18 +58,13 @@ SECTION_UNITS: Final[tuple[str, ...]] = (
 )
 """Units of the section coordinates, in :data:`SECTION_LABELS` order."""
 
-#: The transition cause of a detected heel strike or toe-off (scheduler's vocabulary).
-#: Compared with ``==``, so a ``str``-valued Enum of causes compares equal as well.
-HEEL_STRIKE_CAUSE: Final = "event"
-_SUB_PHASE_BITS: Final = 7  # the low three bits of a CA code are the sub-phase
-
 
 def is_left_heel_strike(transition: Transition) -> bool:
     """Whether a CA transition is the left heel strike that defines the section."""
     return (
         int(transition.leg) == Leg.LEFT
-        and transition.cause == HEEL_STRIKE_CAUSE
-        and (int(transition.to_code) & _SUB_PHASE_BITS) == SubPhase.IC
+        and transition.cause == Cause.EVENT
+        and sub_phase_of(int(transition.to_code)) == SubPhase.IC
     )
 
 
