@@ -276,7 +276,7 @@ def test_labels_accept_custom_boundaries() -> None:
         ({"heel_strikes_s": [1.0]}, NotEnoughDataError, "at least 2 heel strikes"),
         ({"heel_strikes_s": [1.0, 0.5]}, ValueError, "heel_strikes_s must be strictly"),
         ({"heel_strikes_s": [0.0, np.nan]}, ValueError, "heel_strikes_s must be finite"),
-        ({"boundaries_pct": (0, 50, 100)}, ValueError, "boundaries_pct must be 9"),
+        ({"boundaries_pct": (0, 50, 100)}, ValueError, "boundaries_pct needs 9 values"),
         ({"boundaries_pct": (0, 2, 10, 30, 50, 40, 73, 87, 100)}, ValueError, "boundaries_pct"),
         ({"toe_offs_s": [0.6]}, ValueError, "only used with split_at_toe_off=True"),
         ({"split_at_toe_off": True}, ValueError, "needs toe_offs_s"),

@@ -26,7 +26,7 @@ from typing import Final, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ca_biped.ca.rules import PERRY_BOUNDARIES_PCT
+from ca_biped.ca.rules import PERRY_BOUNDARIES_PCT, validate_boundaries_pct
 from ca_biped.control.events import (
     CONTACT_THRESHOLD_N,
     MIN_CONTACT_S,
@@ -258,18 +258,7 @@ def label_perry_phases(
     """
     time = _as_time_axis(time_s, "time_s")
     heel_strikes = _as_time_axis(heel_strikes_s, "heel_strikes_s")
-    boundaries = np.asarray(boundaries_pct, dtype=np.float64)
-    if (
-        boundaries.shape != (9,)
-        or not np.all(np.isfinite(boundaries))
-        or boundaries[0] != 0.0
-        or boundaries[-1] != 100.0
-        or np.any(np.diff(boundaries) <= 0.0)
-    ):
-        raise ValueError(
-            "boundaries_pct must be 9 strictly increasing percentages from 0 to 100 "
-            f"(eight sub-phases), got {boundaries_pct!r}"
-        )
+    boundaries = np.asarray(validate_boundaries_pct(boundaries_pct, 8, "boundaries_pct"))
     if heel_strikes.size < 2:
         raise NotEnoughDataError(
             f"heel_strikes_s needs at least 2 heel strikes for one complete stride, got "

@@ -260,13 +260,12 @@ def _records(data: memoryview, start: int) -> Iterator[tuple[int, int, int, memo
         pos = end
 
 
-def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -> _Contents:
-    """Scan the file sequentially, keeping everything before the first damage."""
-    raw = path.read_bytes()
-    data = memoryview(raw)
+def _salvage_header(
+    path: Path, raw: bytes, records: Iterator[tuple[int, int, int, memoryview]]
+) -> tuple[Header, int]:
+    """The header record of a file read without its summary, and the byte it ends at."""
     if len(raw) < len(_MAGIC) or raw[: len(_MAGIC)] != _MAGIC:
         raise _fail(path, "not an MCAP file (no MCAP magic at the start)")
-    records = _records(data, len(_MAGIC))
     first = next(records, None)
     if first is None or first[1] != Opcode.HEADER:
         raise _fail(path, "truncated or corrupt inside the MCAP header")
@@ -279,12 +278,20 @@ def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -
             path,
             f"not a ca-biped rollout log (MCAP profile {header.profile!r}, expected {PROFILE!r})",
         )
+    return header, int(first[2])
+
+
+def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -> _Contents:
+    """Scan the file sequentially, keeping everything before the first damage."""
+    raw = path.read_bytes()
+    records = _records(memoryview(raw), len(_MAGIC))
+    header, header_end = _salvage_header(path, raw, records)
     metadata: dict[str, dict[str, str]] = {}
     attachments: dict[str, bytes | None] = {}
     channel_topics: dict[int, str] = {}
     messages: list[tuple[str, int, bytes]] = []
     chunks = 0
-    good_end = first[2]
+    good_end = header_end
     stop = ""
     wanted = None if topics is None else set(topics)
 

@@ -568,7 +568,11 @@ class RolloutLogWriter:
         ns = step * self._ns_per_step
         ts = self._ts
         ts["sec"], ts["nsec"] = divmod(ns, 1_000_000_000)
+        force = self._log_view_topics(ns)
+        self._log_robot_state(ns, step, telemetry, force)
 
+    def _log_view_topics(self, ns: int) -> np.ndarray:
+        """``/tf`` and ``/joint_states`` at ``ns``; returns the actuator torques [N*m]."""
         # /tf and /joint_states are for viewing: rounded to 1e-5 (10 um, 10 urad), which
         # halves their compressed size. /robot_state keeps every float64 exactly.
         v = self._views
@@ -592,7 +596,13 @@ class RolloutLogWriter:
             slot["velocity"] = b
             slot["effort"] = c
         self._add(TOPIC_JOINT_STATES, ns, self._js_msg)
+        return force
 
+    def _log_robot_state(
+        self, ns: int, step: int, telemetry: ControllerTelemetry, force: np.ndarray
+    ) -> None:
+        """``/robot_state`` at ``ns``: every float64 exactly."""
+        v = self._views
         qpos = v.qpos.tolist()
         qvel = v.qvel.tolist()
         sd = v.sensordata.tolist()
