@@ -187,6 +187,7 @@ def _summary_line(result: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ca-biped rollout``; returns the exit status (1 when the simulation diverged)."""
+    from ca_biped.logs.writer import check_log_target
     from ca_biped.run.rollout import RolloutOptions, run_rollout
     from ca_biped.sim.simulation import Push
 
@@ -223,8 +224,7 @@ def run(args: argparse.Namespace) -> int:
         overwrite=args.force,
     )
     if log_path is not None:
-        if log_path.exists() and not args.force:
-            raise FileExistsError(f"log {log_path} already exists (overwrite it with --force)")
+        check_log_target(log_path, overwrite=args.force)
         if args.out is None:
             log_path.parent.mkdir(parents=True, exist_ok=True)
         elif not log_path.parent.is_dir():

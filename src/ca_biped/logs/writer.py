@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import math
 import os
+import stat
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from enum import Enum
 from pathlib import Path
@@ -74,6 +76,7 @@ __all__ = [
     "TOPICS",
     "RolloutLogWriter",
     "active_path_for",
+    "check_log_target",
     "encode_metadata",
 ]
 
@@ -209,6 +212,108 @@ class _Views:
         self.view_joints = self.view[7 * nb :].reshape(3, nj)
 
 
+def _lexists(path: Path) -> bool:
+    """Whether anything (a file, a folder, a device, a dangling link) has this name."""
+    return os.path.lexists(path)
+
+
+def _kind_of(path: Path) -> str:
+    """What a path names, in words ("a directory", "a symbolic link", ...)."""
+    mode = os.lstat(path).st_mode
+    for test, word in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a named pipe"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return word
+    return "not a regular file"
+
+
+def _is_regular(path: Path) -> bool:
+    return stat.S_ISREG(os.lstat(path).st_mode)
+
+
+def _lock_exclusive(file: Any) -> None:
+    """Hold an exclusive advisory lock on an open file (POSIX ``flock``; a no-op elsewhere).
+
+    Raises:
+        BlockingIOError: Another open file holds the lock.
+    """
+    if sys.platform == "win32":  # pragma: no cover - no flock on Windows
+        return
+    import fcntl
+
+    fcntl.flock(file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def _lock_holder(path: Path) -> str:
+    """Which process holds the lock on ``path``: "process 1234" from Linux's /proc/locks, or
+    "another process" where that cannot be read."""
+    try:
+        inode = os.stat(path).st_ino
+        with open("/proc/locks", encoding="ascii") as locks:
+            for line in locks:
+                fields = line.split()
+                # "1: FLOCK  ADVISORY  WRITE 4242 fd:01:1234 0 EOF"
+                if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5].endswith(f":{inode}"):
+                    return f"process {fields[4]}"
+    except OSError:
+        pass
+    return "another process"
+
+
+def _is_locked(path: Path) -> bool:
+    """Whether a rollout is writing ``path`` now (it holds the file's lock)."""
+    if sys.platform == "win32":  # pragma: no cover
+        return False
+    try:
+        with open(path, "rb") as file:
+            _lock_exclusive(file)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    return False
+
+
+def check_log_target(path: Path, *, overwrite: bool) -> None:
+    """Refuse a log location before any work: check what ``path`` and its ``.active`` name.
+
+    * An existing ``path`` that is not a regular file (a directory, a device, a pipe, a
+      link) is never replaced, with or without ``overwrite``.
+    * An existing regular ``path`` is replaced only with ``overwrite``.
+    * A ``.active`` file that a running rollout holds locked is never touched; a stale one
+      (a crashed rollout's) is replaced only with ``overwrite``.
+
+    Raises:
+        FileExistsError: The location is taken; the message says by what and what to do.
+    """
+    active = active_path_for(path)
+    for name in (path, active):
+        if _lexists(name) and not _is_regular(name):
+            raise FileExistsError(
+                f"{name} exists and is {_kind_of(name)}, not a log file; it is never replaced "
+                "(with or without --force): give the name of a new or existing .mcap file"
+            )
+    if _lexists(active) and _is_locked(active):
+        raise FileExistsError(
+            f"{active} is being written by {_lock_holder(active)} (a running rollout); wait "
+            "for it to finish or choose another name (--force does not override a running "
+            "rollout)"
+        )
+    if _lexists(path) and not overwrite:
+        raise FileExistsError(f"log {path} already exists (overwrite it with --force)")
+    if _lexists(active) and not overwrite:
+        raise FileExistsError(
+            f"partial log {active} exists, left by a rollout that did not finish; read it with "
+            "the log reader (it salvages complete chunks), remove it, or overwrite with --force"
+        )
+
+
 class RolloutLogWriter:
     """Writes one rollout to an MCAP file (see the module docstring for the layout).
 
@@ -253,17 +358,13 @@ class RolloutLogWriter:
         self._path = Path(path)
         self._active = active_path_for(self._path)
         self._overwrite = bool(overwrite)
-        if self._path.exists() and not overwrite:
-            raise FileExistsError(f"log {self._path} already exists (overwrite it with --force)")
-        if self._active.exists():
-            if not overwrite:
-                raise FileExistsError(
-                    f"partial log {self._active} exists (another rollout writing it, or a "
-                    "crashed one); remove it or overwrite with --force"
-                )
-            self._active.unlink()
-        # Exclusive create: two rollouts never write into the same file.
+        check_log_target(self._path, overwrite=overwrite)
+        if _lexists(self._active):
+            self._active.unlink()  # stale: check_log_target found it unlocked
+        # Exclusive create: two rollouts never write into the same file; the lock, held until
+        # the file is finished or aborted, tells other rollouts that it is being written.
         self._file = open(self._active, "xb")  # noqa: SIM115 (closed in finish/abort)
+        _lock_exclusive(self._file)
         self._writer = FastMessageWriter(
             self._file,
             chunk_size=chunk_size_bytes,
@@ -736,24 +837,36 @@ class RolloutLogWriter:
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())
-        self._file.close()
         self._state = "finished"
+        # The file stays open, and so locked, until it has its final name: no other rollout
+        # can take the .active name in between.
+        try:
+            self._publish()
+        finally:
+            self._file.close()
+        return self._path.stat().st_size
+
+    def _publish(self) -> None:
+        """Give the finished ``.active`` file its final name."""
+        if _lexists(self._path) and not _is_regular(self._path):
+            raise FileExistsError(
+                f"{self._path} became {_kind_of(self._path)} while writing; the finished log "
+                f"is in {self._active}"
+            )
         if self._overwrite:
             os.replace(self._active, self._path)
+            return
+        # A hard link fails if the target exists, so a log appearing meanwhile survives.
+        try:
+            os.link(self._active, self._path)
+        except FileExistsError:
+            raise FileExistsError(
+                f"log {self._path} appeared while writing; the finished log is in {self._active}"
+            ) from None
+        except OSError:  # file systems without hard links
+            os.replace(self._active, self._path)
         else:
-            # A hard link fails if the target exists, so a log appearing meanwhile survives.
-            try:
-                os.link(self._active, self._path)
-            except FileExistsError:
-                raise FileExistsError(
-                    f"log {self._path} appeared while writing; the finished log is in "
-                    f"{self._active}"
-                ) from None
-            except OSError:  # file systems without hard links
-                os.replace(self._active, self._path)
-            else:
-                self._active.unlink()
-        return self._path.stat().st_size
+            self._active.unlink()
 
     def abort(self) -> None:
         """Close and delete the partial file (idempotent; a finished log is left alone)."""
@@ -761,9 +874,9 @@ class RolloutLogWriter:
             return
         self._state = "aborted"
         try:
-            self._file.close()
+            self._active.unlink(missing_ok=True)  # while still locked: nobody else has it
         finally:
-            self._active.unlink(missing_ok=True)
+            self._file.close()
 
     def close_unfinished(self) -> None:
         """Close without finishing: the ``.active`` file stays for salvage."""
