@@ -172,6 +172,7 @@ def test_read_only_output_directory(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_ends_the_rollout_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
+    """Failed before the exit status was 128 + signal: an interrupted rollout exited 0."""
     out = tmp_path / "sig.mcap"
     active = tmp_path / "sig.mcap.active"
     proc = subprocess.Popen(
@@ -204,7 +205,8 @@ def test_a_signal_ends_the_rollout_cleanly(tmp_path: Path, sig: signal.Signals) 
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, stderr
+    # 128 + the signal number, so a script can tell an interrupted run from a completed one.
+    assert proc.returncode == 128 + int(sig), stderr
     assert "Traceback" not in stderr
     assert stdout.startswith("interrupted:")
     assert out.is_file() and not active.exists()

@@ -17,6 +17,7 @@ __all__ = [
     "EXIT_ABORTED",
     "EXIT_DIVERGED",
     "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
     "EXIT_OK",
     "add_force_argument",
     "add_out_argument",
@@ -31,6 +32,9 @@ EXIT_DIVERGED: Final = 1
 EXIT_ERROR: Final = 2
 #: Interrupted twice (128 + SIGINT, the shell's convention).
 EXIT_ABORTED: Final = 130
+#: A rollout ended cleanly by SIGINT or SIGTERM, its log finished: 128 + the signal number,
+#: the shell's convention, so a script can tell it from a completed run.
+EXIT_INTERRUPTED: Final = {"SIGINT": 130, "SIGTERM": 143}
 
 
 def add_out_argument(

@@ -17,7 +17,9 @@ from types import FrameType
 from typing import Any, Final, TextIO
 
 from ca_biped.cli.common import (
+    EXIT_ABORTED,
     EXIT_DIVERGED,
+    EXIT_INTERRUPTED,
     EXIT_OK,
     add_force_argument,
     add_out_argument,
@@ -47,6 +49,12 @@ def default_log_path(
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``ca-biped rollout``."""
+    p.epilog = (
+        "exit status: 0 completed, or fell (a reported outcome); 1 the simulation diverged; "
+        "2 bad options or an output that cannot be written; 130 interrupted by SIGINT, 143 by "
+        "SIGTERM (the log is finished, its result says 'interrupted'); 130 also when a second "
+        "signal aborts the run (the partial log stays as NAME.mcap.active)"
+    )
     from ca_biped.run.rollout import SPEED_CLASSES
 
     p.add_argument(
@@ -239,4 +247,8 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
     if not args.quiet:
         print(_summary_line(result))
-    return EXIT_DIVERGED if result.termination == "diverged" else EXIT_OK
+    if result.termination == "diverged":
+        return EXIT_DIVERGED
+    if result.termination == "interrupted" and flag.signalled is not None:
+        return EXIT_INTERRUPTED.get(flag.signalled, EXIT_ABORTED)
+    return EXIT_OK
