@@ -103,6 +103,8 @@ def test_fallen_rollout_exits_zero(tmp_path: Path, capsys: pytest.CaptureFixture
     [
         (["--duration", "-1"], "duration_s"),
         (["--duration", "0"], "duration_s"),
+        (["--duration", "nan"], "duration_s = nan is not finite"),
+        (["--duration", "1e12"], "valid: > 0 up to 86400 s"),
         (["--slope", "nan"], "slope_deg"),
         (["--slope", "90"], "slope_deg"),
         (["--seed", "-4"], "seed"),

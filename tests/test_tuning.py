@@ -116,9 +116,10 @@ def test_tune_command_refuses_to_overwrite_and_bad_strides(
     (tmp_path / "out.json").write_text("{}")
     assert tuning_cli.run(_tune_args(tmp_path)) == 2
     assert "exists" in capsys.readouterr().err
-    args = _tune_args(tmp_path, "--force", "--slopes", "0", "--strides", "2")
-    assert tuning_cli.run(args) == 2
-    assert "--strides must be >= 4" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:  # refused by the parser, before any work
+        _tune_args(tmp_path, "--force", "--slopes", "0", "--strides", "2")
+    assert refused.value.code == 2
+    assert "argument --strides: 2 is out of range; valid: >= 4" in capsys.readouterr().err
     assert tuning_cli.run(_tune_args(tmp_path, "--force", "--workers", "0")) == 2
     assert "--workers = 0 is out of range" in capsys.readouterr().err
 

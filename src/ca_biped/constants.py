@@ -72,3 +72,6 @@ MAX_ABS_SLOPE_DEG: Final = 20.0
 # Largest push accepted on the trunk [N] and its longest duration [s].
 MAX_ABS_PUSH_N: Final = 5000.0
 MAX_PUSH_DURATION_S: Final = 10.0
+# Longest rollout accepted [s]: a simulated day (about half an hour of computing at the
+# default rollout's real-time factor); anything longer is a typo, not an experiment.
+MAX_ROLLOUT_DURATION_S: Final = 86_400.0

@@ -8,6 +8,9 @@ something spells the option the same way, through these helpers: ``--out``, ``--
 from __future__ import annotations
 
 import argparse
+import math
+import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Final
 
@@ -23,6 +26,9 @@ __all__ = [
     "add_out_argument",
     "add_seed_argument",
     "add_workers_argument",
+    "check_output_file",
+    "integer",
+    "number",
 ]
 
 EXIT_OK: Final = 0
@@ -83,3 +89,61 @@ def add_force_argument(
 ) -> None:
     """``--force``: overwrite what ``--out`` names."""
     parser.add_argument("--force", action="store_true", help=help)
+
+
+def number(unit: str, low: float, high: float, *, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type=``: a finite float in ``[low, high]`` (``(low, high]`` with
+    ``low_open``); the error names the unit and the valid range."""
+    low_word = f"greater than {low:g}" if low_open else f"{low:g}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number [{unit}]") from None
+        inside = (value > low if low_open else value >= low) and value <= high
+        if not (math.isfinite(value) and inside):
+            raise argparse.ArgumentTypeError(
+                f"{text} is out of range; valid: {low_word} to {high:g} {unit}"
+            )
+        return value
+
+    parse.__name__ = "number"  # argparse names the type in its messages
+    return parse
+
+
+def integer(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type=``: an int in ``[low, high]`` (no upper bound when None)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low or (high is not None and value > high):
+            valid = f">= {low}" if high is None else f"{low} to {high}"
+            raise argparse.ArgumentTypeError(f"{value} is out of range; valid: {valid}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def check_output_file(path: Path, option: str = "--out", *, force: bool = False) -> None:
+    """Check, before any work, that a result file can be written at ``path``.
+
+    Raises:
+        FileExistsError: ``path`` exists and is not a regular file, or exists without
+            ``force``.
+        FileNotFoundError: Its folder does not exist.
+        PermissionError: Its folder is not writable.
+    """
+    if os.path.lexists(path) and not path.is_file():
+        raise FileExistsError(f"{option} {path} exists and is not a regular file")
+    if path.exists() and not force:
+        raise FileExistsError(f"{option} {path} exists (overwrite it with --force)")
+    folder = path.parent
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{option} {path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"{option} {path}: the folder {folder} is not writable")

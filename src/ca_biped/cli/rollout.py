@@ -25,6 +25,7 @@ from ca_biped.cli.common import (
     add_out_argument,
     add_seed_argument,
 )
+from ca_biped.constants import MAX_ROLLOUT_DURATION_S
 from ca_biped.exceptions import ConfigError
 
 __all__ = ["HELP", "add_arguments", "default_log_path", "run"]
@@ -58,7 +59,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from ca_biped.run.rollout import SPEED_CLASSES
 
     p.add_argument(
-        "--duration", type=float, default=20.0, metavar="S", help="simulated time [s] (default 20)"
+        "--duration",
+        type=float,
+        default=20.0,
+        metavar="S",
+        help=f"simulated time [s], up to {MAX_ROLLOUT_DURATION_S:g} (default 20)",
     )
     add_seed_argument(p)
     p.add_argument(

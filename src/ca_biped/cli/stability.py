@@ -33,7 +33,8 @@ from typing import Any, NamedTuple, TextIO
 import numpy as np
 
 from ca_biped.analysis.floquet import DEFAULT_EPS_VALUES, FloquetResult
-from ca_biped.cli.common import add_workers_argument
+from ca_biped.cli.common import add_workers_argument, number
+from ca_biped.constants import MAX_ABS_PUSH_N, MAX_ABS_SLOPE_DEG, MAX_PUSH_DURATION_S
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.exceptions import ConfigError, SectionNotReachedError
 from ca_biped.figures.stability_figures import (
@@ -83,10 +84,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--slopes",
-        type=float,
+        type=number("deg", -MAX_ABS_SLOPE_DEG, MAX_ABS_SLOPE_DEG),
         nargs="+",
         metavar="DEG",
-        help="slopes to sweep [deg], uphill positive (default -8 to 8 in 1-deg steps)",
+        help=f"slopes to sweep [deg], uphill positive, within +-{MAX_ABS_SLOPE_DEG:g} "
+        "(default -8 to 8 in 1-deg steps)",
     )
     p.add_argument("--no-slopes", action="store_true", help="skip the slope sweep")
     p.add_argument("--no-pushes", action="store_true", help="skip the push-recovery sweep")
@@ -146,10 +148,10 @@ def _add_push_arguments(p: argparse.ArgumentParser) -> None:
     """Options of the push-recovery sweep."""
     p.add_argument(
         "--max-force",
-        type=float,
+        type=number("N", 0.0, MAX_ABS_PUSH_N, low_open=True),
         default=1000.0,
         metavar="N",
-        help="upper bound of the push bisection [N] (default 1000)",
+        help=f"upper bound of the push bisection [N], up to {MAX_ABS_PUSH_N:g} (default 1000)",
     )
     p.add_argument(
         "--push-iterations",
@@ -158,7 +160,11 @@ def _add_push_arguments(p: argparse.ArgumentParser) -> None:
         help="bisection steps per push point (default 8, --quick 5)",
     )
     p.add_argument(
-        "--push-duration", type=float, default=0.2, metavar="S", help="push duration [s]"
+        "--push-duration",
+        type=number("s", 0.0, MAX_PUSH_DURATION_S, low_open=True),
+        default=0.2,
+        metavar="S",
+        help=f"push duration [s], up to {MAX_PUSH_DURATION_S:g} (default 0.2)",
     )
     p.add_argument(
         "--recovery-strides",

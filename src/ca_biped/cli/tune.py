@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ca_biped.cli.common import add_workers_argument
+from ca_biped.cli.common import add_workers_argument, check_output_file, integer, number
+from ca_biped.constants import MAX_ABS_SLOPE_DEG
 from ca_biped.control.config import load_controller_config, save_controller_config
 from ca_biped.exceptions import ConfigError
 from ca_biped.studies.parallel import validate_workers
@@ -29,16 +30,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--base", type=Path, default=None, help="starting config (default: the shipped one)"
     )
     parser.add_argument("--out", type=Path, required=True, help="config file to write")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the search")
-    parser.add_argument("--generations", type=int, default=30, help="DE generations")
+    parser.add_argument("--seed", type=integer(0), default=0, help="seed of the search, >= 0")
     parser.add_argument(
-        "--population", type=int, default=4, help="DE population per tuned parameter"
+        "--generations", type=integer(1), default=30, help="DE generations, >= 1 (default 30)"
     )
     parser.add_argument(
-        "--duration", type=float, default=20.0, help="simulated time per evaluation [s]"
+        "--population",
+        type=integer(1),
+        default=4,
+        help="DE population per tuned parameter, >= 1 (default 4)",
     )
     parser.add_argument(
-        "--span", type=float, default=0.3, help="search half-width, fraction of each range"
+        "--duration",
+        type=number("s", 0.0, 3600.0, low_open=True),
+        default=20.0,
+        help="simulated time per evaluation [s], up to 3600 (default 20)",
+    )
+    parser.add_argument(
+        "--span",
+        type=number("(fraction)", 0.0, 1.0, low_open=True),
+        default=0.3,
+        help="search half-width, fraction of each range, up to 1 (default 0.3)",
     )
     add_workers_argument(parser, "processes evaluating each generation")
     parser.add_argument(
@@ -51,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--slopes",
-        type=float,
+        type=number("deg", -MAX_ABS_SLOPE_DEG, MAX_ABS_SLOPE_DEG),
         nargs="+",
         default=None,
         metavar="DEG",
@@ -59,7 +71,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "instead of the level-ground gait (e.g. --slopes -8 -4 0 4 8)",
     )
     parser.add_argument(
-        "--strides", type=int, default=20, help="left strides per slope walk (with --slopes)"
+        "--strides",
+        type=integer(4),
+        default=20,
+        help="left strides per slope walk (with --slopes), >= 4 (default 20)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite --out")
 
@@ -73,15 +88,10 @@ def run(args: argparse.Namespace) -> int:
         tune_controller,
     )
 
-    if args.out.exists() and not args.force:
-        print(f"error: {args.out} exists (use --force)", file=sys.stderr)
-        return 2
-    if args.strides < 4:
-        print(f"error: --strides must be >= 4, got {args.strides}", file=sys.stderr)
-        return 2
     try:
+        check_output_file(args.out, force=args.force)  # before the search, not after it
         validate_workers(args.workers, "--workers")
-    except ConfigError as exc:
+    except (ConfigError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     base = load_controller_config(args.base)

@@ -245,7 +245,13 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"controller config file not found: {p}")
-        text = p.read_text("utf-8")
+        try:
+            text = p.read_text("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                f"controller config {p} is not a UTF-8 text (JSON) file: {exc.reason} at byte "
+                f"{exc.start}"
+            ) from None
         where = str(p)
     try:
         values = json.loads(text)

@@ -93,8 +93,11 @@ class RolloutOptions:
 
     def __post_init__(self) -> None:
         duration = _check_number("duration_s", self.duration_s, "s")
-        if duration <= 0:
-            raise ConfigError(f"duration_s = {duration!r} is out of range; valid: > 0 s")
+        if not 0 < duration <= C.MAX_ROLLOUT_DURATION_S:
+            raise ConfigError(
+                f"duration_s = {duration!r} is out of range; valid: > 0 up to "
+                f"{C.MAX_ROLLOUT_DURATION_S:g} s"
+            )
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
@@ -106,6 +109,11 @@ class RolloutOptions:
             )
         if self.push is not None and not isinstance(self.push, Push):
             raise ConfigError(f"push must be a Push or None, got {self.push!r}")
+        if self.push is not None and self.push.start_s >= duration:
+            raise ConfigError(
+                f"the push starts at {self.push.start_s:g} s, when the {duration:g} s rollout "
+                f"is over; valid push start times: 0 to below {duration:g} s"
+            )
         if self.speed_class not in SPEED_CLASSES:
             raise ConfigError(
                 f"speed_class {self.speed_class!r} is unknown; valid: {', '.join(SPEED_CLASSES)}"

@@ -67,12 +67,15 @@ class Push:
     def __post_init__(self) -> None:
         _check_finite("push force_n", self.force_n, -C.MAX_ABS_PUSH_N, C.MAX_ABS_PUSH_N, "N")
         _check_finite("push start_s", self.start_s, 0.0, 1e6, "s")
-        _check_finite("push duration_s", self.duration_s, 0.0, C.MAX_PUSH_DURATION_S, "s")
-        if self.duration_s <= 0.0:
+        # The duration's range is open at 0: check it before the shared closed-range check,
+        # whose message would wrongly offer 0 as valid.
+        d = self.duration_s
+        if isinstance(d, (int, float)) and not isinstance(d, bool) and not d > 0.0:
             raise ValueError(
-                f"push duration_s = {self.duration_s!r} is out of range; valid: "
-                f"greater than 0 up to {C.MAX_PUSH_DURATION_S} s"
+                f"push duration_s = {d!r} is out of range; valid: greater than 0 up to "
+                f"{C.MAX_PUSH_DURATION_S} s"
             )
+        _check_finite("push duration_s", self.duration_s, 0.0, C.MAX_PUSH_DURATION_S, "s")
 
     @property
     def impulse_ns(self) -> float:
