@@ -1,4 +1,4 @@
-"""Where a log may be written: what --force may and may not replace (ca_biped.logs.writer)."""
+"""Where a log may be written: what --force may and may not replace (ca_biped.logs.targets)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from ca_biped.logs.format import active_path_for
-from ca_biped.logs.writer import RolloutLogWriter, check_log_target
+from ca_biped.logs.targets import check_log_target
+from ca_biped.logs.writer import RolloutLogWriter
 from ca_biped.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]

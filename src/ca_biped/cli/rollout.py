@@ -200,7 +200,7 @@ def _summary_line(result: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ca-biped rollout``; returns the exit status (1 when the simulation diverged)."""
-    from ca_biped.logs.writer import check_log_target
+    from ca_biped.logs.targets import check_log_target
     from ca_biped.run.rollout import RolloutOptions, run_rollout
     from ca_biped.sim.simulation import Push
 

@@ -36,8 +36,6 @@ from __future__ import annotations
 
 import math
 import os
-import stat
-import sys
 from collections.abc import Iterable, Mapping, Sequence
 from enum import Enum
 from pathlib import Path
@@ -67,6 +65,13 @@ from ca_biped.logs.format import (
     TOPICS,
     active_path_for,
 )
+from ca_biped.logs.targets import (
+    check_log_target,
+    is_regular,
+    kind_of,
+    lexists,
+    lock_exclusive,
+)
 from ca_biped.sim.simulation import Simulation
 
 __all__ = [
@@ -76,7 +81,6 @@ __all__ = [
     "TOPICS",
     "RolloutLogWriter",
     "active_path_for",
-    "check_log_target",
     "encode_metadata",
 ]
 
@@ -212,108 +216,6 @@ class _Views:
         self.view_joints = self.view[7 * nb :].reshape(3, nj)
 
 
-def _lexists(path: Path) -> bool:
-    """Whether anything (a file, a folder, a device, a dangling link) has this name."""
-    return os.path.lexists(path)
-
-
-def _kind_of(path: Path) -> str:
-    """What a path names, in words ("a directory", "a symbolic link", ...)."""
-    mode = os.lstat(path).st_mode
-    for test, word in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISLNK, "a symbolic link"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISFIFO, "a named pipe"),
-        (stat.S_ISSOCK, "a socket"),
-    ):
-        if test(mode):
-            return word
-    return "not a regular file"
-
-
-def _is_regular(path: Path) -> bool:
-    return stat.S_ISREG(os.lstat(path).st_mode)
-
-
-def _lock_exclusive(file: Any) -> None:
-    """Hold an exclusive advisory lock on an open file (POSIX ``flock``; a no-op elsewhere).
-
-    Raises:
-        BlockingIOError: Another open file holds the lock.
-    """
-    if sys.platform == "win32":  # pragma: no cover - no flock on Windows
-        return
-    import fcntl
-
-    fcntl.flock(file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-
-
-def _lock_holder(path: Path) -> str:
-    """Which process holds the lock on ``path``: "process 1234" from Linux's /proc/locks, or
-    "another process" where that cannot be read."""
-    try:
-        inode = os.stat(path).st_ino
-        with open("/proc/locks", encoding="ascii") as locks:
-            for line in locks:
-                fields = line.split()
-                # "1: FLOCK  ADVISORY  WRITE 4242 fd:01:1234 0 EOF"
-                if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5].endswith(f":{inode}"):
-                    return f"process {fields[4]}"
-    except OSError:
-        pass
-    return "another process"
-
-
-def _is_locked(path: Path) -> bool:
-    """Whether a rollout is writing ``path`` now (it holds the file's lock)."""
-    if sys.platform == "win32":  # pragma: no cover
-        return False
-    try:
-        with open(path, "rb") as file:
-            _lock_exclusive(file)
-    except BlockingIOError:
-        return True
-    except OSError:
-        return False
-    return False
-
-
-def check_log_target(path: Path, *, overwrite: bool) -> None:
-    """Refuse a log location before any work: check what ``path`` and its ``.active`` name.
-
-    * An existing ``path`` that is not a regular file (a directory, a device, a pipe, a
-      link) is never replaced, with or without ``overwrite``.
-    * An existing regular ``path`` is replaced only with ``overwrite``.
-    * A ``.active`` file that a running rollout holds locked is never touched; a stale one
-      (a crashed rollout's) is replaced only with ``overwrite``.
-
-    Raises:
-        FileExistsError: The location is taken; the message says by what and what to do.
-    """
-    active = active_path_for(path)
-    for name in (path, active):
-        if _lexists(name) and not _is_regular(name):
-            raise FileExistsError(
-                f"{name} exists and is {_kind_of(name)}, not a log file; it is never replaced "
-                "(with or without --force): give the name of a new or existing .mcap file"
-            )
-    if _lexists(active) and _is_locked(active):
-        raise FileExistsError(
-            f"{active} is being written by {_lock_holder(active)} (a running rollout); wait "
-            "for it to finish or choose another name (--force does not override a running "
-            "rollout)"
-        )
-    if _lexists(path) and not overwrite:
-        raise FileExistsError(f"log {path} already exists (overwrite it with --force)")
-    if _lexists(active) and not overwrite:
-        raise FileExistsError(
-            f"partial log {active} exists, left by a rollout that did not finish; read it with "
-            "the log reader (it salvages complete chunks), remove it, or overwrite with --force"
-        )
-
-
 class RolloutLogWriter:
     """Writes one rollout to an MCAP file (see the module docstring for the layout).
 
@@ -359,12 +261,12 @@ class RolloutLogWriter:
         self._active = active_path_for(self._path)
         self._overwrite = bool(overwrite)
         check_log_target(self._path, overwrite=overwrite)
-        if _lexists(self._active):
+        if lexists(self._active):
             self._active.unlink()  # stale: check_log_target found it unlocked
         # Exclusive create: two rollouts never write into the same file; the lock, held until
         # the file is finished or aborted, tells other rollouts that it is being written.
         self._file = open(self._active, "xb")  # noqa: SIM115 (closed in finish/abort)
-        _lock_exclusive(self._file)
+        lock_exclusive(self._file)
         self._writer = FastMessageWriter(
             self._file,
             chunk_size=chunk_size_bytes,
@@ -848,9 +750,9 @@ class RolloutLogWriter:
 
     def _publish(self) -> None:
         """Give the finished ``.active`` file its final name."""
-        if _lexists(self._path) and not _is_regular(self._path):
+        if lexists(self._path) and not is_regular(self._path):
             raise FileExistsError(
-                f"{self._path} became {_kind_of(self._path)} while writing; the finished log "
+                f"{self._path} became {kind_of(self._path)} while writing; the finished log "
                 f"is in {self._active}"
             )
         if self._overwrite:
