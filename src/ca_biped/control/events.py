@@ -156,18 +156,12 @@ class FootEventDetector:
         if contact == self._stance:
             # Back in the confirmed state: the excursion was a scuff (or a dropout) once the
             # return has lasted as long as a real stance (or flight) would have to.
-            if time_s - self._last_change >= (self._min_contact if contact else self._min_flight):
+            if time_s - self._last_change >= self._min_duration(contact):
                 self._pending = None
             return False, False
-        if time_s - pending < (self._min_contact if contact else self._min_flight):
+        if time_s - pending < self._min_duration(contact):
             return False, False
-        self._pending = None
-        self._stance = contact
-        if contact:
-            self.heel_strikes_s.append(pending)
-            return True, False
-        self.toe_offs_s.append(pending)
-        return False, True
+        return self._accept(pending)
 
     def finish(self) -> tuple[bool, bool]:
         """End of the recording: accept a pending change that lasted to the last sample.
@@ -181,6 +175,14 @@ class FootEventDetector:
             return False, False
         if self._prev_t - self._last_change < MAX_GLITCH_S:
             return False, False
+        return self._accept(pending)
+
+    def _min_duration(self, contact: bool) -> float:
+        """How long a stance (``contact``) or a flight must last to count [s]."""
+        return self._min_contact if contact else self._min_flight
+
+    def _accept(self, pending: float) -> tuple[bool, bool]:
+        """Make the pending change (dated ``pending`` [s]) the confirmed state."""
         self._pending = None
         self._stance = self._contact
         if self._contact:
