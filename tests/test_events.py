@@ -114,10 +114,15 @@ def test_alternating_stances_and_swings_are_recovered(
     f = np.where(state, LOAD_N, 0.0)
     edges = np.cumsum(runs_ms)[:-1]
     width = int(MAX_GLITCH_S / DT) - 1  # samples
+    placed: list[int] = []
     for where in glitches:
         i = int(where * (state.size - 1))
-        if np.all(np.abs(edges - i) > width + 3) and 3 < i < state.size - width - 4:
+        # Each glitch stands alone: two side by side would be one change longer than
+        # MAX_GLITCH_S, which is a real (if brief) change of contact, not a glitch.
+        alone = all(abs(i - j) > 2 * width for j in placed)
+        if alone and np.all(np.abs(edges - i) > width + 3) and 3 < i < state.size - width - 4:
             f[i : i + width] = LOAD_N - f[i : i + width]
+            placed.append(i)
     events = detect_foot_events(t.tolist(), f.tolist())
     assert events.starts_in_contact is first_in_contact
     rising = state[edges]
