@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Final
 
+from ca_biped.logs.targets import is_regular, kind_of, lexists
 from ca_biped.studies.parallel import default_workers
 
 __all__ = [
@@ -138,8 +139,8 @@ def check_output_file(path: Path, option: str = "--out", *, force: bool = False)
         FileNotFoundError: Its folder does not exist.
         PermissionError: Its folder is not writable.
     """
-    if os.path.lexists(path) and not path.is_file():
-        raise FileExistsError(f"{option} {path} exists and is not a regular file")
+    if lexists(path) and not is_regular(path):
+        raise FileExistsError(f"{option} {path} exists and is {kind_of(path)}, not a file")
     if path.exists() and not force:
         raise FileExistsError(f"{option} {path} exists (overwrite it with --force)")
     folder = path.parent

@@ -27,7 +27,7 @@ from ca_biped.exceptions import ConfigError, SimulationDivergedError
 from ca_biped.sim.fall import FallCheck
 from ca_biped.sim.simulation import Simulation
 
-__all__ = ["TERMINATIONS", "LoopOutcome", "Observer", "run_loop"]
+__all__ = ["TERMINATIONS", "BaseObserver", "LoopOutcome", "Observer", "run_loop"]
 
 #: How a run can end.
 TERMINATIONS: Final = ("completed", "fell", "interrupted", "diverged")
