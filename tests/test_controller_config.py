@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 
 from ca_biped.control.config import (
+    FIELD_RANGES,
     ControllerConfig,
+    default_controller_config,
     load_controller_config,
     save_controller_config,
 )
@@ -73,3 +75,81 @@ def test_pushoff_gains_default_to_stance_gains() -> None:
     assert cfg.pushoff_ankle_gains == (500.0, 30.0)
     with pytest.raises(ValueError, match="kp_pushoff_ankle"):
         ControllerConfig(kp_pushoff_ankle=-1.0)
+
+
+# ---------------------------------------------------------------- issue 14, finding 5
+def test_an_empty_file_is_the_shipped_default(tmp_path: Path) -> None:
+    # Before: {} was completed from the untuned class defaults (falls at 0.64 s).
+    path = tmp_path / "empty.json"
+    path.write_text("{}")
+    assert load_controller_config(path) == default_controller_config()
+    assert load_controller_config(path) != ControllerConfig()
+
+
+def test_a_partial_file_overlays_the_shipped_default(tmp_path: Path) -> None:
+    path = tmp_path / "partial.json"
+    path.write_text(json.dumps({"kp_trunk": 900.0, "speed_class": "Fast"}))
+    cfg = load_controller_config(path)
+    assert cfg == default_controller_config().replace(kp_trunk=900.0, speed_class="Fast")
+    # A tuning output's "controller" member is read the same way.
+    path.write_text(json.dumps({"controller": {"c_v": 0.4}, "tuning": {"seed": 1}}))
+    assert load_controller_config(path) == default_controller_config().replace(c_v=0.4)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("kp_trunk", 1e308),
+        ("kd_trunk", 5e3),
+        ("period_s", 10.0),
+        ("target_speed_mps", 40.0),
+        ("c_d", -1.0),
+        ("c_v", 100.0),
+        ("swing_hip_offset_rad", 3.0),
+        ("slope_speed_gain", 1e6),
+        ("initial_speed_mps", -0.5),
+        ("kp_pushoff_ankle", 1e9),
+        ("heel_strike_min_cycle", 1.0),
+        ("toe_off_ticks", 2.5),
+    ],
+)
+def test_absurd_values_are_refused_with_their_range(
+    tmp_path: Path, field: str, value: object
+) -> None:
+    low, high, unit = FIELD_RANGES[field]
+    path = tmp_path / "absurd.json"
+    path.write_text(json.dumps({field: value}))
+    with pytest.raises(ConfigError, match=field) as caught:
+        load_controller_config(path)
+    message = str(caught.value)
+    assert str(path) in message
+    assert f"{low:g} to {high:g}" in message and unit in message
+
+
+def test_every_numeric_field_has_a_range_holding_the_shipped_default() -> None:
+    cfg = default_controller_config()
+    numeric = [n for n in ControllerConfig.field_names() if n != "speed_class"]
+    assert sorted(FIELD_RANGES) == sorted(numeric)
+    for name, (low, high, _unit) in FIELD_RANGES.items():
+        value = getattr(cfg, name)
+        assert value is None or low <= value <= high, name
+
+
+def test_from_dict_names_the_missing_fields() -> None:
+    values = default_controller_config().to_dict()
+    del values["kp_trunk"], values["c_d"]
+    with pytest.raises(ConfigError, match=r"\['kp_trunk', 'c_d'\]"):
+        ControllerConfig.from_dict(values)
+
+
+def test_replace_refuses_unknown_fields() -> None:
+    with pytest.raises(ConfigError, match="kp_trunkk"):
+        default_controller_config().replace(kp_trunkk=1.0)
+
+
+def test_the_tuning_searches_inside_the_valid_ranges() -> None:
+    from ca_biped.studies.tuning import SLOPE_BOUNDS, TUNED_BOUNDS
+
+    for name, (lo, hi) in {**TUNED_BOUNDS, **SLOPE_BOUNDS}.items():
+        low, high, _unit = FIELD_RANGES[name]
+        assert low <= lo < hi <= high, name

@@ -2,25 +2,34 @@
 
 The tuned defaults ship as ``ca_biped/data/controller_default.json`` (written by
 ``ca-biped tune``, :mod:`ca_biped.cli.tune`); :func:`load_controller_config` with no
-argument reads them.
+argument reads them, and a config file that names only some fields is an overlay on them.
+Every numeric field has a physical range (:data:`FIELD_RANGES`), checked on construction.
+
+The class's own field defaults are a plain untuned starting point (the tuning's
+``data/tuning_base.json`` descends from them); the walker that the README measures is the
+shipped default, :func:`default_controller_config`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from ca_biped.control.reference import SPEED_CLASSES
 from ca_biped.exceptions import ConfigError
 
 __all__ = [
     "DEFAULT_CONFIG_FILE",
+    "FIELD_RANGES",
     "ControllerConfig",
+    "default_controller_config",
     "load_controller_config",
     "save_controller_config",
 ]
@@ -28,28 +37,78 @@ __all__ = [
 DEFAULT_CONFIG_FILE = "controller_default.json"
 
 # Fields that may be None (meaning: use the related field's value).
-_OPTIONAL = ("kp_loading_knee", "kd_loading_knee", "kp_pushoff_ankle", "kd_pushoff_ankle")
-# Fields that must be > 0, and fields that must be >= 0; all other floats just finite.
-_POSITIVE = ("period_s", "target_speed_mps")
-_NON_NEGATIVE = (
-    "kp_trunk",
-    "kd_trunk",
-    "kp_stance_knee",
-    "kd_stance_knee",
-    "kp_stance_ankle",
-    "kd_stance_ankle",
+_OPTIONAL: Final = (
     "kp_loading_knee",
     "kd_loading_knee",
     "kp_pushoff_ankle",
     "kd_pushoff_ankle",
-    "kp_swing_hip",
-    "kd_swing_hip",
-    "kp_swing_knee",
-    "kd_swing_knee",
-    "kp_swing_ankle",
-    "kd_swing_ankle",
-    "heel_strike_min_cycle",
+    "initial_speed_mps",
 )
+_KP: Final = (0.0, 10_000.0, "N*m/rad")  # a 0.025 rad error saturates a 250 N*m motor
+_KD: Final = (0.0, 1_000.0, "N*m*s/rad")
+_ANGLE: Final = (-0.5, 0.5, "rad")  # +-29 deg: offsets of a joint or segment target
+_SLOPE_GAIN: Final = (-5.0, 5.0, "rad/rad")
+
+#: The valid range (low, high, unit) of every numeric field, both ends included except
+#: where :class:`ControllerConfig` says otherwise. The ranges are physical: what a
+#: human-sized walker driven by 200-250 N*m motors at a 1 ms physics step can use. The
+#: tuning's search ranges (:mod:`ca_biped.studies.tuning`) lie inside them.
+FIELD_RANGES: Final[dict[str, tuple[float, float, str]]] = {
+    "period_s": (0.4, 3.0, "s"),  # human gait cycles: about 0.8 s (running pace) to 2 s
+    "target_speed_mps": (0.05, 3.0, "m/s"),
+    "control_period_steps": (1, 50, "physics steps"),
+    "trunk_pitch_rad": _ANGLE,
+    "thigh_offset_rad": _ANGLE,
+    "kp_trunk": _KP,
+    "kd_trunk": _KD,
+    "kp_stance_knee": _KP,
+    "kd_stance_knee": _KD,
+    "kp_stance_ankle": _KP,
+    "kd_stance_ankle": _KD,
+    "kp_loading_knee": _KP,
+    "kd_loading_knee": _KD,
+    "kp_pushoff_ankle": _KP,
+    "kd_pushoff_ankle": _KD,
+    "kp_swing_hip": _KP,
+    "kd_swing_hip": _KD,
+    "kp_swing_knee": _KP,
+    "kd_swing_knee": _KD,
+    "kp_swing_ankle": _KP,
+    "kd_swing_ankle": _KD,
+    "c_d": (0.0, 5.0, "rad/m"),
+    "c_v": (0.0, 5.0, "rad*s/m"),
+    "swing_hip_offset_rad": _ANGLE,
+    "stance_knee_offset_rad": _ANGLE,
+    "pushoff_ankle_offset_rad": _ANGLE,
+    "pushoff_speed_gain": (0.0, 2.0, "rad*s/m"),
+    "swing_ankle_offset_rad": _ANGLE,
+    "heel_strike_min_cycle": (0.5, 1.0, "fraction of the cycle"),
+    "toe_off_ticks": (1, 25, "control ticks"),
+    "initial_speed_mps": (0.0, 3.0, "m/s"),
+    "slope_thigh_gain": _SLOPE_GAIN,
+    "slope_trunk_gain": _SLOPE_GAIN,
+    "slope_pushoff_gain": _SLOPE_GAIN,
+    "slope_pushoff_stiffness_gain": (-20.0, 20.0, "1/rad"),
+    "slope_stance_knee_gain": _SLOPE_GAIN,
+    "slope_swing_knee_gain": _SLOPE_GAIN,
+    "slope_speed_gain": (-10.0, 10.0, "m/s/rad"),
+}
+_INTEGER: Final = ("control_period_steps", "toe_off_ticks")
+_HIGH_EXCLUDED: Final = ("heel_strike_min_cycle",)
+
+
+def _check_field(name: str, value: object, low: float, high: float, unit: str) -> None:
+    """Raise ConfigError naming ``name``, its unit and valid range when ``value`` is not in it."""
+    integer = name in _INTEGER
+    high_open = name in _HIGH_EXCLUDED
+    kind = "an integer" if integer else "a finite number"
+    valid = f"{low:g} to {high:g}" + (" (excluded)" if high_open else "") + f" [{unit}]"
+    optional = " or null" if name in _OPTIONAL else ""
+    if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
+        raise ConfigError(f"{name} must be {kind}{optional}, got {value!r}; valid: {valid}")
+    inside = low <= value < high if high_open else low <= value <= high
+    if not (math.isfinite(value) and inside):
+        raise ConfigError(f"{name} = {value!r} is out of range; valid: {valid}")
 
 
 @dataclass(frozen=True)
@@ -156,44 +215,16 @@ class ControllerConfig:
             raise ConfigError(
                 f"speed_class {self.speed_class!r} is unknown; valid: {', '.join(SPEED_CLASSES)}"
             )
-        c = self.control_period_steps
-        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 50:
-            raise ConfigError(f"control_period_steps must be an integer 1..50, got {c!r}")
-        n = self.toe_off_ticks
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 25:
-            raise ConfigError(f"toe_off_ticks must be an integer 1..25, got {n!r}")
-        for f in dataclasses.fields(self):
-            if f.name in (
-                "speed_class",
-                "control_period_steps",
-                "toe_off_ticks",
-                "initial_speed_mps",
-            ):
+        for name, (low, high, unit) in FIELD_RANGES.items():
+            value = getattr(self, name)
+            if value is None and name in _OPTIONAL:
                 continue
-            if f.name in _OPTIONAL and getattr(self, f.name) is None:
-                continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"{f.name} must be a finite number, got {v!r}")
-            if f.name in _POSITIVE and v <= 0:
-                raise ConfigError(f"{f.name} must be > 0, got {v!r}")
-            if f.name in _NON_NEGATIVE and v < 0:
-                raise ConfigError(f"{f.name} must be >= 0, got {v!r}")
-        if not 0.5 <= self.heel_strike_min_cycle < 1.0:
-            raise ConfigError(
-                f"heel_strike_min_cycle must be in [0.5, 1), got {self.heel_strike_min_cycle!r}"
-            )
-        v0 = self.initial_speed_mps
-        if v0 is not None and (
-            isinstance(v0, bool) or not isinstance(v0, (int, float)) or not math.isfinite(v0)
-        ):
-            raise ConfigError(f"initial_speed_mps must be a finite number or None, got {v0!r}")
-        if abs(self.trunk_pitch_rad) > 0.5:
-            raise ConfigError(
-                f"trunk_pitch_rad must be within +-0.5 rad, got {self.trunk_pitch_rad!r}"
-            )
-        if self.period_s > 5.0:
-            raise ConfigError(f"period_s must be <= 5 s, got {self.period_s!r}")
+            _check_field(name, value, low, high, unit)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Every field, in declaration order."""
+        return tuple(f.name for f in dataclasses.fields(cls))
 
     @property
     def loading_knee_gains(self) -> tuple[float, float]:
@@ -219,58 +250,100 @@ class ControllerConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> ControllerConfig:
-        """Build from a mapping; unknown keys raise ConfigError listing the valid ones."""
-        names = [f.name for f in dataclasses.fields(cls)]
+    def from_dict(cls, values: Mapping[str, Any]) -> ControllerConfig:
+        """Build from a mapping that names every field (the strict form).
+
+        Raises:
+            ConfigError: A field is unknown or missing (both listed), or a value is invalid.
+        """
+        names = cls.field_names()
         unknown = sorted(set(values) - set(names))
         if unknown:
-            raise ConfigError(f"unknown controller config fields {unknown}; valid: {names}")
+            raise ConfigError(f"unknown controller config fields {unknown}; valid: {list(names)}")
+        missing = [n for n in names if n not in values]
+        if missing:
+            raise ConfigError(
+                f"controller config lacks the fields {missing} (from_dict needs all "
+                f"{len(names)}; load_controller_config completes a partial file from the "
+                "shipped tuned default)"
+            )
         return cls(**values)
 
     def replace(self, **changes: Any) -> ControllerConfig:
-        """A copy with some fields changed (validated)."""
+        """A copy with some fields changed (validated; unknown fields raise ConfigError)."""
+        unknown = sorted(set(changes) - set(self.field_names()))
+        if unknown:
+            raise ConfigError(
+                f"unknown controller config fields {unknown}; valid: {list(self.field_names())}"
+            )
         return dataclasses.replace(self, **changes)
 
 
-def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
-    """Read a config JSON file; the shipped tuned default when ``path`` is None.
-
-    Raises:
-        ConfigError: The file is missing, not JSON, or has invalid fields (named).
-    """
-    if path is None:
-        text = (resources.files("ca_biped") / "data" / DEFAULT_CONFIG_FILE).read_text("utf-8")
-        where = f"<package>/data/{DEFAULT_CONFIG_FILE}"
-    else:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError(f"controller config file not found: {p}")
-        try:
-            text = p.read_text("utf-8")
-        except UnicodeDecodeError as exc:
-            raise ConfigError(
-                f"controller config {p} is not a UTF-8 text (JSON) file: {exc.reason} at byte "
-                f"{exc.start}"
-            ) from None
-        where = str(p)
+@functools.lru_cache(maxsize=1)
+def default_controller_config() -> ControllerConfig:
+    """The shipped tuned default (``ca_biped/data/controller_default.json``)."""
+    where = f"<package>/data/{DEFAULT_CONFIG_FILE}"
     try:
-        values = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{where} is not valid JSON: {exc}") from exc
+        text = (resources.files("ca_biped") / "data" / DEFAULT_CONFIG_FILE).read_text("utf-8")
+        return ControllerConfig.from_dict(_config_object(json.loads(text), where))
+    except ConfigError as exc:  # a broken installation, not a user error
+        raise ConfigError(f"{where}: {exc}") from exc
+
+
+def _config_object(values: Any, where: str) -> dict[str, Any]:
+    """The config fields of a parsed file: the object itself, its ``"controller"`` member
+    (a ``ca-biped tune`` output: ``{"controller": {...}, "tuning": {...}}``), or a rollout
+    log's ``controller_config.json`` attachment (``{"controller": "ca_walking", ...fields,
+    "perturbation": {...}}``: the name and the perturbation, a rollout option, are dropped)."""
     if (
         isinstance(values, dict)
         and "controller" in values
         and isinstance(values["controller"], dict)
     ):
-        values = values["controller"]  # a tuning output file: {"controller": {...}, ...}
+        values = values["controller"]
     if not isinstance(values, dict):
         raise ConfigError(f"{where} must hold a JSON object of config fields")
+    if values.get("controller") == "ca_walking":
+        values = {k: v for k, v in values.items() if k not in ("controller", "perturbation")}
+    return values
+
+
+def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
+    """Read a config JSON file; the shipped tuned default when ``path`` is None.
+
+    A file names any subset of the fields: it is an **overlay on the shipped tuned
+    default** (:func:`default_controller_config`), so ``{}`` is the default and
+    ``{"kp_trunk": 900}`` is the default with a softer trunk servo. A rollout log records
+    the full resolved config in its ``run`` metadata and ``controller_config.json``
+    attachment (and the file as given in ``config_file/NAME``).
+
+    Raises:
+        ConfigError: The file is missing, not UTF-8 JSON, not an object, or names an unknown
+            field or an invalid value (each named, with its valid range).
+    """
+    if path is None:
+        return default_controller_config()
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"controller config file not found: {p}")
     try:
-        return ControllerConfig.from_dict(values)
+        text = p.read_text("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"controller config {p} is not a UTF-8 text (JSON) file: {exc.reason} at byte "
+            f"{exc.start}"
+        ) from None
+    try:
+        parsed = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{p} is not valid JSON: {exc}") from exc
+    values = _config_object(parsed, str(p))
+    try:
+        return default_controller_config().replace(**values)
     except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
+        raise ConfigError(f"{p}: {exc}") from exc
     except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from exc
+        raise ConfigError(f"{p}: {exc}") from exc
 
 
 def save_controller_config(
