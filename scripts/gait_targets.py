@@ -19,9 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ca_biped.analysis.gait_events import detect_gait_events
-from ca_biped.analysis.gait_metrics import compute_gait_metrics
+from ca_biped.analysis.gait_events import detect_gait_events, stride_table
+from ca_biped.analysis.gait_metrics import CYCLE_PCT, compute_gait_metrics, normalise_strides
+from ca_biped.constants import CONTACT_THRESHOLD_N
 from ca_biped.control.config import ControllerConfig, load_controller_config
+from ca_biped.control.events import MIN_FLIGHT_S
+from ca_biped.control.reference import load_normative
 from ca_biped.control.walking import CAWalkingController
 from ca_biped.run.recorder import WalkRecord, record_walk
 from ca_biped.sim.simulation import Simulation
@@ -51,6 +54,66 @@ def strides_to_recover(speeds: np.ndarray, cycle_speed: float) -> int | None:
     return None
 
 
+def heel_flights(rec: WalkRecord, leg: int, t0: float) -> tuple[int, int]:
+    """(heel strikes at or after ``t0`` followed by a flight of the same foot within
+    MIN_FLIGHT_S, heel strikes counted): the normal force drops below the contact
+    threshold within 0.1 s of a confirmed heel strike."""
+    f = rec.foot_normal_n[:, leg]
+    hs = detect_gait_events(rec.time_s, f).heel_strikes_s
+    hs = hs[hs >= t0]
+    n = 0
+    for t in hs:
+        # From the first sample after the (interpolated) crossing: that one is above.
+        w = (rec.time_s > t + 1e-9) & (rec.time_s <= t + MIN_FLIGHT_S)
+        if np.any(f[w] <= CONTACT_THRESHOLD_N):
+            n += 1
+    return n, len(hs)
+
+
+def per_leg_stance(rec: WalkRecord, skip: int) -> tuple[float, float]:
+    """Mean stance share [%] of the left and right foot over strides after ``skip``."""
+    out = []
+    for leg in (0, 1):
+        tb = stride_table(detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg]))
+        s = tb.stance_share[skip:]
+        out.append(100 * float(np.mean(s[np.isfinite(s)])))
+    return out[0], out[1]
+
+
+def grf_peaks(rec: WalkRecord, leg: int, skip: int) -> tuple[float, float, float]:
+    """First peak, trough and second peak [body weights] of the mean stance vertical GRF of
+    one foot, stance normalised 0..100 % (heel strike to toe-off); peaks: maxima of the
+    first and the second half of stance, trough: the minimum between them."""
+    f = rec.foot_normal_n[:, leg]
+    ev = detect_gait_events(rec.time_s, f)
+    tb = stride_table(ev)
+    bw = 70.0 * 9.81  # the model's weight [N]
+    curves = []
+    grid = np.linspace(0.0, 1.0, 101)
+    for a, b in zip(tb.start_s[skip:], tb.toe_off_s[skip:], strict=True):
+        if np.isfinite(b):
+            curves.append(np.interp(a + (b - a) * grid, rec.time_s, f) / bw)
+    m = np.mean(curves, axis=0)
+    i1 = int(np.argmax(m[:50]))
+    i2 = 50 + int(np.argmax(m[50:]))
+    return float(m[i1]), float(np.min(m[i1 : i2 + 1])), float(m[i2])
+
+
+def ankle_pushoff(rec: WalkRecord, skip: int) -> tuple[float, float, float]:
+    """Least ankle angle [deg] of the pooled mean cycle in 50-75 % of the cycle (toe-off
+    plantarflexion), the human Free mean's least angle there, and the greatest angle of the
+    mean cycle in 20-55 % (late-stance dorsiflexion)."""
+    cycles = []
+    for leg in (0, 1):
+        hs = detect_gait_events(rec.time_s, rec.foot_normal_n[:, leg]).heel_strikes_s[skip:]
+        cycles.append(normalise_strides(rec.time_s, rec.joint_angles_rad[:, 3 * leg + 2], hs))
+    mean = np.degrees(np.concatenate(cycles, axis=0)[:, 0].mean(axis=0))
+    human = np.degrees(load_normative("Free").mean_rad["ankle"])
+    w = (CYCLE_PCT >= 50) & (CYCLE_PCT <= 75)
+    d = (CYCLE_PCT >= 20) & (CYCLE_PCT <= 55)
+    return float(mean[w].min()), float(human[w].min()), float(mean[d].max())
+
+
 def walk(config: ControllerConfig, duration_s: float) -> WalkRecord:
     return record_walk(Simulation(), CAWalkingController(config), duration_s)
 
@@ -71,7 +134,12 @@ def main(argv: list[str] | None = None) -> int:
         print("too few strides to measure", file=sys.stderr)
         return 1
     m = compute_gait_metrics(
-        rec.time_s, rec.joint_angles_rad, rec.foot_normal_n, rec.base[:, 0], skip_strides=3
+        rec.time_s,
+        rec.joint_angles_rad,
+        rec.foot_normal_n,
+        rec.base[:, 0],
+        skip_strides=3,
+        speed_class=config.speed_class,
     )
     cycle_speed = float(np.median(speeds[3:]))
     recovery = {}
@@ -84,6 +152,12 @@ def main(argv: list[str] | None = None) -> int:
             "strides_to_recover": None if prec.fell else strides_to_recover(p_speeds, cycle_speed),
             "first_strides_mps": [round(float(v), 3) for v in p_speeds[:8]],
         }
+    skip = 3
+    t_skip = float(detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0]).heel_strikes_s[skip])
+    flights = [heel_flights(rec, leg, t_skip) for leg in (0, 1)]
+    stance_lr = per_leg_stance(rec, skip)
+    grf = [grf_peaks(rec, leg, skip) for leg in (0, 1)]
+    plantar, plantar_human, dorsi = ankle_pushoff(rec, skip)
     figures = {
         "strides_without_falling": strides,
         "fell": rec.fell,
@@ -95,6 +169,12 @@ def main(argv: list[str] | None = None) -> int:
         **{f"{j}_pearson_r": c.pearson_r for j, c in m.comparison.items()},
         **{f"{j}_rmse_deg": c.rmse_deg for j, c in m.comparison.items()},
         "recovery": recovery,
+        "heel_flights": {"left": flights[0], "right": flights[1]},
+        "stance_share_left_right_pct": stance_lr,
+        "grf_peak_trough_peak_bw": {"left": grf[0], "right": grf[1]},
+        "ankle_min_50_75_deg": plantar,
+        "ankle_min_50_75_human_deg": plantar_human,
+        "ankle_max_20_55_deg": dorsi,
         "ca_mismatches": sum(1 for t in rec.transitions if t.mismatch),
     }
     rows = [
@@ -104,11 +184,32 @@ def main(argv: list[str] | None = None) -> int:
         ("stance share [%]", f"{100 * m.stance_share:.1f}", "57-63"),
         ("double support share [%]", f"{100 * m.double_support_share:.1f}", "15-25"),
     ]
-    limits = {"hip": (0.95, 6.0), "knee": (0.95, 8.0), "ankle": (0.80, 6.0)}
+    limits = {"hip": (0.99, 4.0), "knee": (0.98, 4.0), "ankle": (0.90, 5.0)}  # issue 15
     for joint, c in m.comparison.items():
         r_min, rmse_max = limits[joint]
         rows.append((f"{joint} Pearson r vs Free mean", f"{c.pearson_r:.3f}", f">= {r_min}"))
         rows.append((f"{joint} RMSE vs Free mean [deg]", f"{c.rmse_deg:.2f}", f"<= {rmse_max}"))
+    for side, (n, of) in zip(("left", "right"), flights, strict=True):
+        rows.append((f"{side} heel strikes followed by a flight < 0.1 s", f"{n}/{of}", "0"))
+    rows.append(
+        (
+            "stance share left / right [%]",
+            f"{stance_lr[0]:.1f}/{stance_lr[1]:.1f}",
+            "58-62, diff<=1.5",
+        )
+    )
+    for side, (p1, tr, p2) in zip(("left", "right"), grf, strict=True):
+        rows.append(
+            (
+                f"{side} vertical GRF peak/trough/peak [BW]",
+                f"{p1:.2f}/{tr:.2f}/{p2:.2f}",
+                "1.0-1.3 / 0.6-0.9 / 1.0-1.3",
+            )
+        )
+    rows.append(
+        ("ankle least angle 50-75 % [deg]", f"{plantar:.1f}", f"{plantar_human:.1f} +- 5 (human)")
+    )
+    rows.append(("ankle greatest angle 20-55 % [deg]", f"{dorsi:.1f}", "about 11 (human)"))
     for factor, r in recovery.items():
         got = "fell" if r["fell"] else str(r["strides_to_recover"])
         rows.append((f"recovery from x{factor} initial speed [strides]", got, "<= 5"))

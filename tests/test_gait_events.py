@@ -20,7 +20,7 @@ from ca_biped.analysis.gait_events import (
     label_perry_phases,
     stride_table,
 )
-from ca_biped.control.events import CONTACT_THRESHOLD_N
+from ca_biped.control.events import CONTACT_THRESHOLD_N, MAX_GLITCH_S
 from ca_biped.exceptions import NotEnoughDataError
 
 SAMPLE_PERIOD_S = 1e-3  # 1 kHz, the simulation's rate
@@ -168,12 +168,21 @@ def test_square_wave_with_spikes_is_recovered(
     time = np.arange(state.size) * 1e-3
     force = np.where(state, 700.0, 0.0)
     boundaries = np.cumsum(runs)[:-1]
+    # A spike closer to a real edge than MAX_GLITCH_S makes the short stretch between them a
+    # change that reverts within the glitch time, a glitch by definition (found by
+    # Hypothesis: a spike 4 ms after a toe-off moved the toe-off to the spike); keep spikes
+    # clear of edges, of each other, and of the ends of the recording (runs cut by the
+    # recording are not debounced: their true length is unknown).
+    margin = round(MAX_GLITCH_S / 1e-3) + 1  # samples
+    placed: list[int] = []
     for where in spikes:
         index = int(where * (state.size - 1))
-        # A glitch, not next to a real edge nor at the ends of the recording (runs cut
-        # by the recording are not debounced: their true length is unknown).
-        if np.all(np.abs(boundaries - index) > 3) and 3 < index < state.size - 4:
+        clear = np.all(np.abs(boundaries - index) > margin) and all(
+            abs(index - other) > margin for other in placed
+        )
+        if clear and margin < index < state.size - margin - 1:
             force[index] = 700.0 - force[index]
+            placed.append(index)
     events = detect_gait_events(time, force, min_flight_s=0.02, min_contact_s=0.02)
     assert events.starts_in_contact is first_in_contact
     # 0 -> 700 N crosses the threshold at its share of the jump.
