@@ -3,12 +3,15 @@
 
 Runs the same rollout (same options and seed) with and without a log, alternately, several
 times in one process and prints medians. Process CPU time is the primary measure (it is
-not inflated by other jobs on a shared machine); wall time is shown as well.
+not inflated by other jobs on a shared machine); wall time is shown as well. This is the
+cost of the log alone (the same rollout, stride counter included, without it); ``ca-biped
+bench`` reports ``logging_overhead`` against the bare closed loop instead, which also
+charges the rollout's own observers.
 
 Targets: logging at the default rate adds <= 25 % time, and a simulated minute at the
 default rate takes <= 5 MB.
 
-Example: ``python scripts/bench_logging.py --duration 60 --repeats 5``
+Example: ``python scripts/bench_logging.py --duration 60 --repeats 5 [--display-rate 30]``
 """
 
 from __future__ import annotations
@@ -55,6 +58,12 @@ def main(argv: list[str] | None = None) -> int:
         default=100.0,
         help="requested rate [Hz] (default 100: every 3rd tick of the 250 Hz controller, 83.3 Hz)",
     )
+    parser.add_argument(
+        "--display-rate",
+        type=float,
+        default=RolloutOptions.display_rate_hz,
+        help="rate of /tf and /joint_states [Hz] (default: the rollout default; 0: every sample)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--controller",
@@ -65,7 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
-    base = RolloutOptions(duration_s=args.duration, seed=args.seed, log_rate_hz=args.log_rate)
+    base = RolloutOptions(
+        duration_s=args.duration,
+        seed=args.seed,
+        log_rate_hz=args.log_rate,
+        display_rate_hz=args.display_rate,
+    )
     controller = type(_controller(args.controller, base)).__name__
     cpu_off, wall_off, cpu_on, wall_on, sizes = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                     duration_s=args.duration,
                     seed=args.seed,
                     log_rate_hz=args.log_rate,
+                    display_rate_hz=args.display_rate,
                     log_path=path,
                 ),
                 args.controller,
@@ -90,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         log = load_log(Path(tmp) / "bench0.mcap")
         samples = log.n_samples
         rate = log.run["log_rate_hz"]
+        display = log.run["display_rate_hz"]
     med = statistics.median
     overhead_cpu = med(cpu_on) / med(cpu_off) - 1.0
     overhead_wall = med(wall_on) / med(wall_off) - 1.0
@@ -97,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     per_sample_us = (med(cpu_on) - med(cpu_off)) / max(1, samples) * 1e6
     print(f"controller {controller}, {args.duration:g} s simulated, {args.repeats} repeats")
     print(f"log rate requested {args.log_rate:g} Hz, effective {rate:.2f} Hz, {samples} samples")
+    print(f"display rate (/tf, /joint_states) effective {display:.2f} Hz")
     print(f"without log: CPU {med(cpu_off):.3f} s, wall {med(wall_off):.3f} s (medians)")
     print(f"with log:    CPU {med(cpu_on):.3f} s, wall {med(wall_on):.3f} s (medians)")
     print(

@@ -10,8 +10,11 @@ legitimately differs, so whole-file equality is too strict; this compares, per t
 * ``/ca/phase``: both legs' CA codes;
 * ``/ca/transitions``: every transition record.
 
-It reads the files with the ``mcap`` package only, so it compares logs written by any
-version of ca-biped. Exit status 0 when all are identical, 1 otherwise.
+It reads the files with the ``mcap`` package (and Google's ``protobuf`` package for the
+protobuf channels of log format 2, decoded with the schema stored in the file), so it
+compares logs written by any version of ca-biped, across formats too, except
+``/joint_states``, which format 2 publishes at the display rate and unrounded. Exit status 0
+when all are identical, 1 otherwise.
 
 Usage: ``python scripts/compare_logs.py BEFORE.mcap AFTER.mcap``
 """
@@ -24,6 +27,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.json_format import MessageToDict
 from mcap.reader import make_reader
 
 TOPICS = ("/joint_states", "/robot_state", "/ca/phase", "/ca/transitions")
@@ -40,14 +45,32 @@ def _key(topic: str, message: dict[str, Any]) -> Any:
     return json.dumps(message, sort_keys=True)
 
 
+def _protobuf_decoder(name: str, data: bytes) -> Any:
+    """A function bytes -> dict for the messages of a protobuf schema (a FileDescriptorSet)."""
+    pool = descriptor_pool.DescriptorPool()
+    for file in descriptor_pb2.FileDescriptorSet.FromString(data).file:
+        pool.Add(file)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+    def decode(payload: bytes) -> dict[str, Any]:
+        return MessageToDict(cls.FromString(payload), preserving_proto_field_name=True)
+
+    return decode
+
+
 def read_walk(path: Path) -> dict[str, list[tuple[int, Any]]]:
     """(log time [ns], compared value) of every message on :data:`TOPICS`."""
     out: dict[str, list[tuple[int, Any]]] = {topic: [] for topic in TOPICS}
+    decoders: dict[int, Any] = {}
     with path.open("rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=list(TOPICS)):
-            out[channel.topic].append(
-                (message.log_time, _key(channel.topic, json.loads(message.data)))
-            )
+        for schema, channel, message in make_reader(f).iter_messages(topics=list(TOPICS)):
+            if channel.message_encoding == "protobuf" and schema is not None:
+                if schema.id not in decoders:
+                    decoders[schema.id] = _protobuf_decoder(schema.name, schema.data)
+                payload = decoders[schema.id](message.data)
+            else:
+                payload = json.loads(message.data)
+            out[channel.topic].append((message.log_time, _key(channel.topic, payload)))
     return out
 
 

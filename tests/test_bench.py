@@ -21,6 +21,13 @@ def test_quick_bench_produces_every_figure(tmp_path: Path, capsys) -> None:  # t
     for key in ("logged_default", "logged_full"):
         assert results[key]["mb_per_sim_minute"] > 0
     assert results["real_time_factor"] > 0
+    # The logging overhead at the default rate: a number from paired runs, never asserted
+    # against its target here (timings on a shared machine).
+    overhead = results["logging_overhead"]
+    assert isinstance(overhead, float) and math.isfinite(overhead)
+    assert results["targets"]["logging_overhead_max"] == 0.25
+    pairs = results["logging_overhead_pairs"]
+    assert pairs["pairs"] >= 1 and pairs["logged_steps_per_s"] > 0
     assert results["reader"]["messages_per_s"] > 0
     assert {"cpu", "cores", "python", "mujoco", "numpy"} <= set(results["machine"])
     names = [c["name"] for c in results["classifiers"]]
@@ -32,3 +39,4 @@ def test_quick_bench_produces_every_figure(tmp_path: Path, capsys) -> None:  # t
     assert all(e["seconds"] > 0 for e in results["stability"])
     table = capsys.readouterr().out
     assert "| closed loop, no logging |" in table
+    assert "| logging overhead, default rate" in table and "<= 25 % |" in table

@@ -109,6 +109,12 @@ def test_loaded_arrays_equal_what_was_simulated_to_the_bit(spied: tuple[Path, Sp
     assert np.array_equal(log.pd_error, np.array([t.pd_error_rad for t in telemetry]))
     assert log.qpos.dtype == np.float64 and log.foot_in_contact.dtype == bool
     assert BASE_STATE_COLUMNS[1] == "z"
+    # Bit for bit, not just equal (equality would not tell -0.0 from 0.0).
+    assert log.qpos.tobytes() == stack("qpos").tobytes()
+    assert log.joint_torques.tobytes() == stack("torque").tobytes()
+    assert log.foot_tangential_force.tobytes() == stack("tangential").tobytes()
+    assert log.com_velocity.tobytes() == stack("com_vel").tobytes()
+    assert log.run["log_format"] == 2
 
 
 def test_metadata_counts_and_codes_without_a_ca(spied: tuple[Path, Spy]) -> None:
@@ -156,6 +162,115 @@ def test_read_attachment(finished: Path) -> None:
     assert orjson.loads(read_attachment(finished, "controller_config.json"))["controller"]
     with pytest.raises(LogFormatError, match="no attachment 'nope'"):
         read_attachment(finished, "nope")
+
+
+def _format1_log(path: Path, n: int) -> dict[str, np.ndarray]:
+    """A log as format 1 wrote it (every channel JSON), with known values; returns them."""
+    rng = np.random.default_rng(3)
+    values = {
+        "qpos": rng.standard_normal((n, 9)),
+        "qvel": rng.standard_normal((n, 9)),
+        "reference": rng.standard_normal((n, 6)),
+        "pd_error": rng.standard_normal((n, 6)),
+        "torque": rng.standard_normal((n, 6)),
+        "base": rng.standard_normal((n, 6)),
+        "normal": rng.standard_normal((n, 2)),
+        "tangential": rng.standard_normal((n, 2)),
+        "com": rng.standard_normal((n, 4)),
+    }
+    values["qpos"][0, 0] = -0.0
+    run = {
+        "log_format": 1,
+        "seed": 5,
+        "qpos_order": [f"q{i}" for i in range(9)],
+        "qvel_order": [f"v{i}" for i in range(9)],
+    }
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile=PROFILE, library="format 1")
+        schema = w.register_schema("x", "jsonschema", b"{}")
+        channels = {t: w.register_channel(t, "json", schema) for t in NEEDED_TOPICS}
+        w.add_metadata("run", encode_metadata(run))
+        for i in range(n):
+            ns = 12_000_000 * i
+            feet = {
+                side: {
+                    "normal_force": float(values["normal"][i, k]),
+                    "tangential_force": float(values["tangential"][i, k]),
+                    "in_contact": bool(values["normal"][i, k] > 0),
+                }
+                for k, side in enumerate(("left", "right"))
+            }
+            state = {
+                "timestamp": {"sec": ns // 10**9, "nsec": ns % 10**9},
+                "step": 12 * i,
+                "base": dict(zip(BASE_STATE_COLUMNS, values["base"][i].tolist(), strict=True)),
+                "qpos": values["qpos"][i].tolist(),
+                "qvel": values["qvel"][i].tolist(),
+                "joints": {
+                    "position": values["qpos"][i, 3:].tolist(),
+                    "velocity": values["qvel"][i, 3:].tolist(),
+                    "torque": values["torque"][i].tolist(),
+                    "reference": values["reference"][i].tolist(),
+                    "pd_error": values["pd_error"][i].tolist(),
+                },
+                "feet": feet,
+                "com": dict(zip(("x", "z", "vx", "vz"), values["com"][i].tolist(), strict=True)),
+            }
+            w.add_message(channels["/robot_state"], ns, orjson.dumps(state), ns, i)
+        w.finish()
+    return values
+
+
+def test_a_format_1_log_is_still_read(tmp_path: Path) -> None:
+    path = tmp_path / "v1.mcap"
+    values = _format1_log(path, 20)
+    log = load_log(path)
+    assert log.run["log_format"] == 1 and log.n_samples == 20
+    assert log.step.tolist() == [12 * i for i in range(20)]
+    assert log.qpos.tobytes() == values["qpos"].tobytes()  # -0.0 included
+    assert log.joint_positions.tobytes() == values["qpos"][:, 3:].tobytes()
+    assert log.joint_torques.tobytes() == values["torque"].tobytes()
+    assert log.pd_error.tobytes() == values["pd_error"].tobytes()
+    assert log.base_state.tobytes() == values["base"].tobytes()
+    assert log.foot_tangential_force.tobytes() == values["tangential"].tobytes()
+    assert np.array_equal(log.foot_in_contact, values["normal"] > 0)
+    assert log.com_velocity.tobytes() == values["com"][:, 2:].tobytes()
+
+
+def test_a_log_of_a_newer_format_is_refused_naming_its_version(tmp_path: Path) -> None:
+    meta = encode_metadata({"log_format": 99})
+    p = _foreign_mcap(tmp_path / "new.mcap", PROFILE, meta, list(NEEDED_TOPICS))
+    with pytest.raises(LogFormatError, match=r"log format version 99 .*\(1, 2\)"):
+        load_log(p)
+
+
+@pytest.mark.sim
+def test_a_robot_state_of_another_layout_is_a_format_error(tmp_path: Path) -> None:
+    """A protobuf /robot_state that is not what the writer writes (here: qpos of another
+    length than the run metadata says) is named, not misread."""
+    path = tmp_path / "rt.mcap"
+    run_rollout(RolloutOptions(duration_s=0.1, log_path=path), PoseHoldController())
+    meta = encode_metadata({"log_format": 2, "qpos_order": ["a"] * 8, "qvel_order": ["b"] * 9})
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        messages = [
+            (channel.topic, message)
+            for _, channel, message in reader.iter_messages(topics=list(NEEDED_TOPICS))
+        ]
+    bad = tmp_path / "bad_layout.mcap"
+    with open(bad, "wb") as f:
+        w = Writer(f)
+        w.start(profile=PROFILE, library="test")
+        schema = w.register_schema("ca_biped.RobotState", "protobuf", b"")
+        channels = {t: w.register_channel(t, "protobuf", schema) for t in NEEDED_TOPICS}
+        w.add_metadata("run", meta)
+        for topic, message in messages:
+            w.add_message(channels[topic], message.log_time, message.data, message.log_time)
+        w.finish()
+    wrong = r"/robot_state: message 0 is not a ca_biped\.RobotState message.*qpos 8"
+    with pytest.raises(LogFormatError, match=wrong):
+        load_log(bad)
 
 
 # ----------------------------------------------------------------------------- salvage

@@ -1,8 +1,10 @@
 """Tests of the MCAP writer (ca_biped.logs.writer) and the schemas (ca_biped.logs.schemas).
 
 The file structure is checked with the ``mcap`` package's own reader, independently of
-ca_biped's loader; every message is validated against its JSON Schema with the tiny
-validator below (types, required fields, bounds, enums/consts, patterns, array lengths).
+ca_biped's loader; every JSON message is validated against its JSON Schema with the tiny
+validator below (types, required fields, bounds, enums/consts, patterns, array lengths),
+and every protobuf message is parsed by Google's ``protobuf`` package from the descriptor
+set stored in the file (as Foxglove does), with no byte left unknown.
 """
 
 from __future__ import annotations
@@ -19,9 +21,13 @@ import orjson
 import pytest
 from mcap.reader import make_reader
 from support.fake_ca import SUB_PHASES, FakeCA, FakeTransition
+from support.proto import message_class, to_plain, unknown_field_count
 
 from ca_biped.control.interface import PoseHoldController
+from ca_biped.exceptions import ConfigError
+from ca_biped.logs import protobuf as P
 from ca_biped.logs import schemas as S
+from ca_biped.logs.format import DISPLAY_TOPICS, MESSAGE_ENCODINGS, SCHEMA_ENCODINGS
 from ca_biped.logs.writer import (
     PROFILE,
     TOPICS,
@@ -101,23 +107,22 @@ def validate(value: Any, schema: dict[str, Any], path: str = "$") -> list[str]:
 
 
 def test_the_validator_catches_errors() -> None:
-    schema = S.SCHEMAS["foxglove.FrameTransforms"]
-    good = {
-        "transforms": [
-            {
-                "timestamp": {"sec": 1, "nsec": 2},
-                "parent_frame_id": "world",
-                "child_frame_id": "trunk",
-                "translation": {"x": 0.0, "y": 0.0, "z": 1.0},
-                "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
-            }
-        ]
+    schema = S.SCHEMAS["ca_biped.GaitPhase"]
+    leg = {
+        "code": 1,
+        "bits": "0001",
+        "sub_phase": "LR",
+        "predicted_code": 2,
+        "predicted_bits": "0010",
+        "phase_fraction": 0.5,
+        "cycle_fraction": 0.05,
     }
+    good = {"timestamp": {"sec": 1, "nsec": 2}, "left": leg, "right": dict(leg, code=9)}
     assert validate(good, schema) == []
     bad = orjson.loads(orjson.dumps(good))
-    del bad["transforms"][0]["rotation"]["w"]
-    bad["transforms"][0]["timestamp"]["nsec"] = 1_000_000_000
-    bad["transforms"][0]["child_frame_id"] = 3
+    del bad["right"]["cycle_fraction"]
+    bad["timestamp"]["nsec"] = 1_000_000_000
+    bad["left"]["bits"] = "12"
     errors = validate(bad, schema)
     assert len(errors) == 3, errors
 
@@ -137,10 +142,22 @@ def ca_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _messages(path: Path) -> dict[str, list[tuple[Any, Any]]]:
+    """Every message of every topic in file order, decoded by its channel's encoding: JSON
+    by orjson, protobuf by Google's package (from the schema in the file) to plain dicts."""
     out: dict[str, list[tuple[Any, Any]]] = {t: [] for t in TOPICS}
+    classes: dict[int, Any] = {}
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            out[channel.topic].append((message, orjson.loads(message.data)))
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding == "json":
+                payload = orjson.loads(message.data)
+            else:
+                assert channel.message_encoding == "protobuf" and schema is not None
+                if schema.id not in classes:
+                    classes[schema.id] = message_class(schema.name, schema.data)
+                parsed = classes[schema.id].FromString(message.data)
+                assert unknown_field_count(parsed) == 0, channel.topic
+                payload = to_plain(parsed)
+            out[channel.topic].append((message, payload))
     return out
 
 
@@ -148,15 +165,21 @@ def _messages(path: Path) -> dict[str, list[tuple[Any, Any]]]:
 
 
 def test_schema_names_are_foxglove_and_project_names() -> None:
-    assert set(S.SCHEMAS) == {
-        "foxglove.FrameTransforms",
-        "foxglove.SceneUpdate",
-        "foxglove.JointStates",
-        "ca_biped.RobotState",
-        "ca_biped.GaitPhase",
-        "ca_biped.Transition",
+    assert set(S.SCHEMAS) == {"foxglove.SceneUpdate", "ca_biped.GaitPhase", "ca_biped.Transition"}
+    assert TOPICS == {
+        "/tf": "foxglove.FrameTransforms",
+        "/scene": "foxglove.SceneUpdate",
+        "/joint_states": "foxglove.JointStates",
+        "/robot_state": "ca_biped.RobotState",
+        "/ca/phase": "ca_biped.GaitPhase",
+        "/ca/transitions": "ca_biped.Transition",
     }
-    assert set(TOPICS.values()) == set(S.SCHEMAS)
+    # The state channels (every sample or display sample) are protobuf, the rest JSON.
+    protobuf = {t for t, e in MESSAGE_ENCODINGS.items() if e == "protobuf"}
+    assert protobuf == {"/tf", "/joint_states", "/robot_state"}
+    assert {TOPICS[t] for t in protobuf} <= set(P.MESSAGES)
+    assert {TOPICS[t] for t in set(TOPICS) - protobuf} == set(S.SCHEMAS)
+    assert set(DISPLAY_TOPICS) == {"/tf", "/joint_states"}
 
 
 def _walk(schema: dict[str, Any]) -> list[dict[str, Any]]:
@@ -177,9 +200,7 @@ def test_schemas_are_well_formed(name: str) -> None:
 
 
 def test_foxglove_field_names() -> None:
-    tf = S.FRAME_TRANSFORMS["properties"]["transforms"]["items"]["properties"]
-    assert list(tf) == ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"]
-    assert list(tf["rotation"]["properties"]) == ["x", "y", "z", "w"]
+    # (The protobuf Foxglove types are checked in tests/test_log_protobuf.py.)
     entity = S.SCENE_UPDATE["properties"]["entities"]["items"]["properties"]
     for field in (
         "frame_id",
@@ -204,10 +225,7 @@ def test_foxglove_field_names() -> None:
         "contentEncoding": "base64",
         "description": data["description"],
     }
-    joint = S.JOINT_STATES["properties"]["joints"]["items"]
-    assert joint["required"] == ["name"]
-    assert {"position", "velocity", "effort"} <= set(joint["properties"])
-    time_schema = S.FRAME_TRANSFORMS["properties"]["transforms"]["items"]["properties"]["timestamp"]
+    time_schema = entity["timestamp"]
     assert time_schema["required"] == ["sec", "nsec"]
 
 
@@ -231,21 +249,28 @@ def test_file_structure_through_the_mcap_reader(tmp_path: Path) -> None:
     assert header.profile == PROFILE
     assert "ca-biped/" in header.library
     assert not re.search(r"\d{4}-\d\d-\d\d|\d\d:\d\d", header.library)  # no timestamps
-    assert {s.name for s in summary.schemas.values()} == set(S.SCHEMAS)
-    assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
+    assert {s.name for s in summary.schemas.values()} == set(TOPICS.values())
     channels = {c.topic: c for c in summary.channels.values()}
     assert set(channels) == set(TOPICS)
     for topic, channel in channels.items():
-        assert channel.message_encoding == "json"
-        assert summary.schemas[channel.schema_id].name == TOPICS[topic]
-    # 2.5 s at 250 Hz control, every 3rd tick: ticks 0, 3, ..., 624 -> 209 samples.
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == MESSAGE_ENCODINGS[topic]
+        assert schema.encoding == SCHEMA_ENCODINGS[channel.message_encoding]
+        assert schema.name == TOPICS[topic]
+        if schema.encoding == "protobuf":
+            assert schema.data == P.file_descriptor_set(schema.name)
+        else:
+            assert orjson.loads(schema.data) == S.SCHEMAS[schema.name]
+    # 2.5 s at 250 Hz control, every 3rd tick: ticks 0, 3, ..., 624 -> 209 samples; the
+    # display topics (50 Hz requested: every 2nd sample) with samples 0, 2, ..., 208.
     stats = summary.statistics
     counts = {
         channels_topic: stats.channel_message_counts.get(c.id, 0)
         for channels_topic, c in channels.items()
     }
     n_samples = len(range(0, 625, 3))
-    assert counts["/tf"] == counts["/joint_states"] == counts["/robot_state"] == n_samples
+    assert counts["/robot_state"] == n_samples
+    assert counts["/tf"] == counts["/joint_states"] == len(range(0, n_samples, 2))
     assert counts["/scene"] == 2  # at 0 s and 2 s
     assert counts["/ca/phase"] == counts["/ca/transitions"] == 0  # no CA in PoseHold
     assert stats.message_count == sum(counts.values())
@@ -254,7 +279,7 @@ def test_file_structure_through_the_mcap_reader(tmp_path: Path) -> None:
     assert 3 <= len(summary.chunk_indexes) <= 4
     assert stats.chunk_count == len(summary.chunk_indexes)
     for chunk in summary.chunk_indexes:
-        assert chunk.compression == "zstd"
+        assert chunk.compression == "lz4"
         assert chunk.message_index_offsets
         assert chunk.message_end_time - chunk.message_start_time <= 1_000_000_000
     assert {m.name for m in summary.metadata_indexes} == {"run", "result"}
@@ -276,6 +301,10 @@ def test_file_structure_through_the_mcap_reader(tmp_path: Path) -> None:
     assert run["units"]["angle"] == "rad"
     assert run["log_interval_ticks"] == 3
     assert run["log_rate_hz"] == pytest.approx(250 / 3)
+    assert run["display_interval_samples"] == 2
+    assert run["display_rate_hz"] == pytest.approx(250 / 3 / 2)
+    assert run["log_format"] == 2
+    assert run["message_encodings"] == MESSAGE_ENCODINGS
     assert "git_revision" in run
     result = {k: orjson.loads(v) for k, v in metadata["result"].items()}
     assert result["termination"] == "completed"
@@ -286,13 +315,30 @@ def test_file_structure_through_the_mcap_reader(tmp_path: Path) -> None:
 def test_every_message_matches_its_schema(tmp_path: Path, ca_log: Path) -> None:
     seen = set()
     for path in (_rollout(tmp_path / "v.mcap", duration_s=2.1, slope_deg=5.0), ca_log):
+        # _messages parses the protobuf channels with Google's package (no unknown bytes).
         for topic, items in _messages(path).items():
+            if items:
+                seen.add(topic)
+            if MESSAGE_ENCODINGS[topic] != "json":
+                continue
             schema = S.SCHEMAS[TOPICS[topic]]
             for _, payload in items:
                 errors = validate(payload, schema)
                 assert errors == [], (topic, errors[:5])
-                seen.add(topic)
     assert seen == set(TOPICS)
+
+
+def test_protobuf_messages_are_what_googles_serialiser_writes(ca_log: Path) -> None:
+    """Every scalar of /robot_state and /joint_states has explicit presence, so Google's
+    serialiser must give back the exact bytes (a check of tags, lengths and order)."""
+    with open(ca_log, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(
+            topics=["/robot_state", "/joint_states"]
+        ):
+            assert schema is not None
+            parsed = message_class(schema.name, schema.data).FromString(message.data)
+            assert parsed.SerializeToString() == message.data, channel.topic
 
 
 def test_times_are_simulation_time_in_integer_ns_and_sequences_count_up(ca_log: Path) -> None:
@@ -341,16 +387,83 @@ def test_tf_carries_body_poses_with_foxglove_quaternion_order(tmp_path: Path) ->
         assert all(t["parent_frame_id"] == "world" for t in transforms)
         for body, t in enumerate(transforms, start=1):
             r, p = t["rotation"], t["translation"]
-            # Viewing channels are rounded to 1e-5.
-            assert np.allclose([p["x"], p["y"], p["z"]], xpos[body], atol=6e-6, rtol=0)
-            assert np.allclose([r["w"], r["x"], r["y"], r["z"]], xquat[body], atol=6e-6, rtol=0)
+            # Exact float64 (protobuf), in Foxglove's x, y, z, w fields.
+            assert [p["x"], p["y"], p["z"]] == xpos[body].tolist()
+            assert [r["w"], r["x"], r["y"], r["z"]] == xquat[body].tolist()
 
 
 def test_joint_states_name_the_six_joints(tmp_path: Path) -> None:
+    """And repeat the state sample they go with."""
     path = _rollout(tmp_path / "js.mcap", duration_s=0.2)
     names = list(Simulation().joint_names)
-    for _, payload in _messages(path)["/joint_states"]:
+    messages = _messages(path)
+    states = {m.log_time: p for m, p in messages["/robot_state"]}
+    assert messages["/joint_states"]
+    for message, payload in messages["/joint_states"]:
         assert [j["name"] for j in payload["joints"]] == names
+        joints = states[message.log_time]["joints"]  # a display sample is a state sample
+        assert [j["position"] for j in payload["joints"]] == joints["position"]
+        assert [j["velocity"] for j in payload["joints"]] == joints["velocity"]
+        assert [j["effort"] for j in payload["joints"]] == joints["torque"]
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize(
+    ("display_rate_hz", "every"),
+    [(None, 1), (0.0, 1), (100.0, 1), (50.0, 2), (30.0, 3), (10.0, 8)],
+)
+def test_the_display_topics_follow_the_display_rate(
+    tmp_path: Path, display_rate_hz: float | None, every: int
+) -> None:
+    """/tf and /joint_states go with every ``every``-th state sample (the first included);
+    /robot_state keeps every sample at the log rate (83.3 Hz: every 3rd 4 ms tick)."""
+    path = _rollout(tmp_path / "d.mcap", duration_s=1.0, display_rate_hz=display_rate_hz)
+    messages = _messages(path)
+    state_times = [m.log_time for m, _ in messages["/robot_state"]]
+    assert len(state_times) == len(range(0, 250, 3))
+    for topic in DISPLAY_TOPICS:
+        assert [m.log_time for m, _ in messages[topic]] == state_times[::every], topic
+    with open(path, "rb") as f:
+        run = {
+            k: orjson.loads(v)
+            for m in make_reader(f).iter_metadata()
+            for k, v in m.metadata.items()
+            if m.name == "run"
+        }
+    assert run["display_interval_samples"] == every
+    assert run["display_rate_hz"] == pytest.approx(250 / 3 / every)
+    assert run["config"]["display_rate_hz"] == (display_rate_hz or None)
+
+
+def test_the_display_interval_is_the_nearest_whole_number_of_samples() -> None:
+    default = RolloutOptions()
+    assert default.display_rate_hz == 50.0
+    assert default.display_interval_samples(250 / 3) == 2  # 83.3 / 50 = 1.67 -> 41.7 Hz
+    assert default.display_interval_samples(250.0) == 5  # full rate -> 50 Hz
+    assert default.display_interval_samples(20.0) == 1  # never slower than the log rate
+    assert RolloutOptions(display_rate_hz=30.0).display_interval_samples(250 / 3) == 3
+    assert RolloutOptions(display_rate_hz=None).display_interval_samples(250.0) == 1
+    for bad in (-1.0, math.nan, math.inf, "fast"):
+        with pytest.raises(ConfigError, match="display_rate_hz"):
+            RolloutOptions(display_rate_hz=bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.sim
+def test_a_simulated_minute_at_the_default_rates_stays_small(tmp_path: Path) -> None:
+    """Log format 1 (all JSON, everything at 83 Hz) took 4.3 MB per simulated minute; the
+    target is 5 MB. Extrapolated from 10 s (the fixed part, metadata and the model XML,
+    counts six times, so this overestimates)."""
+    path = _rollout(tmp_path / "m.mcap", duration_s=10.0)
+    mb_per_minute = path.stat().st_size / 1e6 * 6
+    assert mb_per_minute <= 4.0
+
+
+def test_the_writer_checks_the_display_interval(tmp_path: Path) -> None:
+    sim = Simulation()
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="display_interval_samples"):
+            RolloutLogWriter(tmp_path / "x.mcap", sim, display_interval_samples=bad)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_scene_draws_every_geom_and_a_tilted_floor(tmp_path: Path) -> None:

@@ -22,6 +22,7 @@ from ca_biped.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     add_force_argument,
+    add_noise_arguments,
     add_out_argument,
     add_seed_argument,
 )
@@ -65,7 +66,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help=f"simulated time [s], up to {MAX_ROLLOUT_DURATION_S:g} (default 20)",
     )
-    add_seed_argument(p)
+    add_seed_argument(
+        p,
+        help=(
+            "random seed, >= 0 (default 0); it draws what --init-noise and --noise ask for, "
+            "and changes nothing without them"
+        ),
+    )
+    add_noise_arguments(p)
     p.add_argument(
         "--slope",
         type=float,
@@ -93,7 +101,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="Free",
         help="walking-speed class (default Free)",
     )
-    p.add_argument("--config", type=Path, metavar="FILE", help="controller configuration file")
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help=(
+            "controller configuration (JSON); the fields it names replace those of the "
+            "shipped tuned default, the others keep their tuned values"
+        ),
+    )
     add_out_argument(p, "log file (default logs/rollout_seed{seed}_{slope}deg_....mcap)")
     rate = p.add_mutually_exclusive_group()
     rate.add_argument(
@@ -109,6 +125,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     rate.add_argument(
         "--full-rate", action="store_true", help="log the state at every control tick"
+    )
+    p.add_argument(
+        "--display-rate",
+        type=float,
+        default=50.0,
+        metavar="HZ",
+        help=(
+            "rate of the viewing-only topics /tf and /joint_states [Hz], rounded to every "
+            "m-th state sample; default 50, which at the default log rate is every 2nd sample "
+            "(41.7 Hz); 0 = with every sample. /robot_state always keeps the log rate"
+        ),
     )
     add_force_argument(p, "overwrite an existing log")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
@@ -232,7 +259,10 @@ def run(args: argparse.Namespace) -> int:
         push=push,
         speed_class=args.speed_class,
         controller_config=args.config,
+        init_noise=args.init_noise,
+        noise=args.noise,
         log_rate_hz=None if args.full_rate else args.log_rate,
+        display_rate_hz=args.display_rate,
         log_path=log_path,
         overwrite=args.force,
     )
@@ -242,6 +272,12 @@ def run(args: argparse.Namespace) -> int:
             log_path.parent.mkdir(parents=True, exist_ok=True)
         elif not log_path.parent.is_dir():
             raise FileNotFoundError(f"output directory {log_path.parent} does not exist")
+    if args.seed != 0 and args.init_noise == 0 and args.noise == 0 and not args.quiet:
+        print(
+            f"ca-biped rollout: note: --seed {args.seed} changes nothing without --init-noise "
+            "or --noise (only the log's name and metadata)",
+            file=sys.stderr,
+        )
     flag = _StopFlag()
     bar = None if args.quiet or not sys.stderr.isatty() else _ProgressBar(sys.stderr)
     try:

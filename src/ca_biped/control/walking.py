@@ -21,7 +21,9 @@ Each control tick:
    * the other leg's thigh tracks its reference in the world frame, shifted in swing by
      foot-placement feedback ``c_d * d + c_v * (v - v_target)`` (d: COM ahead of the stance
      ankle [m], v: COM forward velocity [m/s]).
-5. Slopes: in double support the floor's slope gamma is estimated from where the feet
+5. Noise (optional, :mod:`ca_biped.control.noise`): the trunk measurements and the motor
+   torques get Gaussian noise drawn from the generator ``reset`` received.
+6. Slopes: in double support the floor's slope gamma is estimated from where the feet
    touch (:meth:`CAWalkingController._estimate_slope`), and the swing-thigh target, trunk
    lean, push-off ankle angle and stiffness, stance and swing knee targets and the target
    speed shift by their ``slope_*`` gains times gamma (no effect on level ground, where
@@ -43,7 +45,9 @@ target alpha* becomes ``q* = alpha* + phi``. Trunk control through the stance hi
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -56,8 +60,10 @@ from ca_biped.ca.scheduler import (
     SchedulerSnapshot,
     SchedulerTick,
 )
+from ca_biped.control import noise
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.control.interface import ControllerTelemetry, LegPhase
+from ca_biped.control.noise import Perturbation
 from ca_biped.control.reference import ReferenceTrajectories, load_reference
 from ca_biped.exceptions import ControllerStateError
 from ca_biped.sim.simulation import Simulation
@@ -89,6 +95,7 @@ class ControllerSnapshot:
     slope_rad: float  # the slope estimate [rad]
     target: tuple[float, ...]  # joint targets of the last tick [rad]
     error: tuple[float, ...]  # reference minus measured at the last tick [rad]
+    rng_state: Mapping[str, Any] | None = None  # the noise generator's state (noise on only)
 
 
 class CAWalkingController:
@@ -96,10 +103,19 @@ class CAWalkingController:
 
     Args:
         config: Controller parameters; the shipped tuned default when None.
+        perturbation: What :meth:`reset`'s generator draws (:mod:`ca_biped.control.noise`):
+            the initial-state offsets and the per-tick IMU and torque noise; the default
+            draws neither (the start is the reference state, no noise).
     """
 
-    def __init__(self, config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self, config: ControllerConfig | None = None, perturbation: Perturbation | None = None
+    ) -> None:
         self._cfg = config if config is not None else load_controller_config()
+        if perturbation is not None and not isinstance(perturbation, Perturbation):
+            raise TypeError(f"perturbation must be a Perturbation, got {perturbation!r}")
+        self._perturbation = perturbation if perturbation is not None else Perturbation()
+        self._rng: np.random.Generator | None = None
         cfg = self._cfg
         self._ref: ReferenceTrajectories = load_reference(cfg.speed_class)
         self._scheduler = PhaseScheduler(
@@ -154,8 +170,17 @@ class CAWalkingController:
         """Reference minus measured joint angles at the last update [rad] (live, no copy)."""
         return self._error
 
+    @property
+    def perturbation(self) -> Perturbation:
+        """What the seed draws (initial offsets, per-tick noise)."""
+        return self._perturbation
+
     def config_dict(self) -> dict[str, Any]:
-        return {"controller": "ca_walking", **self._cfg.to_dict()}
+        return {
+            "controller": "ca_walking",
+            **self._cfg.to_dict(),
+            "perturbation": self._perturbation.to_dict(),
+        }
 
     def pop_transitions(self) -> list[Any]:
         return self._scheduler.pop_transitions()
@@ -200,6 +225,7 @@ class CAWalkingController:
             slope_rad=self._slope_rad,
             target=tuple(float(v) for v in self._target),
             error=tuple(float(v) for v in self._error),
+            rng_state=None if self._rng is None else copy.deepcopy(self._rng.bit_generator.state),
         )
 
     def restore(self, snapshot: ControllerSnapshot) -> None:
@@ -218,6 +244,8 @@ class CAWalkingController:
         self._slope_rad = snapshot.slope_rad
         self._target = np.array(snapshot.target)
         self._error = np.array(snapshot.error)
+        if self._rng is not None and snapshot.rng_state is not None:
+            self._rng.bit_generator.state = copy.deepcopy(snapshot.rng_state)
         # The PD gains live in the model, not in the physics state: rewrite them at the
         # next update.
         self._gain_key = None
@@ -227,11 +255,15 @@ class CAWalkingController:
         """Start mid-gait: left heel strike (IC), right at the start of pre-swing.
 
         The joints take the reference angles and rates of those phases, the trunk its pitch
-        target, the hips the configured initial forward speed; the walker rests on its
-        lowest foot point. ``rng`` is accepted for the interface; the start is deterministic.
+        target, the hips the configured initial forward speed; then ``rng`` offsets each of
+        them (:class:`~ca_biped.control.noise.Perturbation`; none at ``initial_scale`` 0).
+        The walker rests on its lowest foot point. With noise on, ``rng`` is kept and
+        draws the per-tick noise.
         """
-        del rng
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {rng!r}")
         cfg = self._cfg
+        pert = self._perturbation
         sim.reset()
         tick = self._scheduler.reset(0.0, left_cycle_fraction=0.0)
         q = np.zeros(6)
@@ -253,9 +285,20 @@ class CAWalkingController:
         q[_HIP] += gamma
         q[3 + _HIP] += gamma
         v0 = cfg.initial_speed
+        pitch = self._trunk_target
+        s0 = pert.initial_scale
+        q += s0 * noise.INITIAL_JOINT_ANGLE_RAD * rng.uniform(-1.0, 1.0, 6)
+        qd += s0 * noise.INITIAL_JOINT_RATE_RADPS * rng.uniform(-1.0, 1.0, 6)
+        # The trunk leans, the legs keep their angles to the world (hip = thigh + pitch).
+        lean = s0 * noise.INITIAL_TRUNK_PITCH_RAD * float(rng.uniform(-1.0, 1.0))
+        pitch += lean
+        q[_HIP] += lean
+        q[3 + _HIP] += lean
+        v0 += s0 * noise.INITIAL_SPEED_MPS * float(rng.uniform(-1.0, 1.0))
+        self._rng = rng if pert.noisy else None
         sim.set_pose(
             q,
-            base_pitch_rad=self._trunk_target,
+            base_pitch_rad=pitch,
             joint_velocities_radps=qd,
             base_velocity=(v0 * math.cos(gamma), v0 * math.sin(gamma), 0.0),
         )
@@ -286,6 +329,13 @@ class CAWalkingController:
         self._stance_leg = stance
         subs = (left_sub, right_sub)
         phi, phi_dot, vx = sim.base_pitch_rate_vx()
+        rng = self._rng
+        if rng is not None:  # IMU noise (see ca_biped.control.noise)
+            scale = self._perturbation.noise_scale
+            e_phi, e_rate, e_vx = rng.standard_normal(3)
+            phi += scale * noise.NOISE_PITCH_RAD * float(e_phi)
+            phi_dot += scale * noise.NOISE_PITCH_RATE_RADPS * float(e_rate)
+            vx += scale * noise.NOISE_SPEED_MPS * float(e_vx)
         target, rate = self._reference_targets(tick, subs, vx)
         k, ff_stance_hip = self._balance_hips(sim, target, rate, stance, subs, (phi, phi_dot, vx))
         # Gains change only when a leg changes between stance and swing or the stance leg
@@ -300,6 +350,10 @@ class CAWalkingController:
         kd = self._kd_list
         ctrl = [kp[i] * target[i] + kd[i] * rate[i] for i in range(6)]
         ctrl[k] += ff_stance_hip
+        if rng is not None:  # motor torque noise [N*m] (the actuators' gain is 1)
+            sigma = self._perturbation.noise_scale * noise.NOISE_TORQUE_NM
+            for i, e in enumerate(rng.standard_normal(6)):
+                ctrl[i] += sigma * float(e)
         sim.set_ctrl(ctrl)
         err = self._error
         err[:] = target

@@ -6,6 +6,10 @@ unfinished ``*.mcap.active`` file, or one cut short by a crash or a full disk) i
 intact chunk before the damage is recovered; a :class:`SalvageWarning` says what was lost.
 
 Time is simulation time: ``time_s`` is the messages' integer-nanosecond log time / 1e9.
+
+Both log formats are read (:data:`~ca_biped.logs.format.READABLE_FORMAT_VERSIONS`): a
+channel is decoded by its message encoding, so format 1 (JSON ``/robot_state``) and format 2
+(protobuf ``/robot_state``, :mod:`ca_biped.logs.protobuf`) give the same arrays.
 """
 
 from __future__ import annotations
@@ -29,9 +33,11 @@ from mcap.stream_reader import breakup_chunk
 
 from ca_biped import constants as C
 from ca_biped.exceptions import LogFormatError
+from ca_biped.logs import protobuf as P
 from ca_biped.logs.format import (
     ACTIVE_SUFFIX,
     PROFILE,
+    READABLE_FORMAT_VERSIONS,
     TOPIC_PHASE,
     TOPIC_ROBOT_STATE,
     TOPIC_TRANSITIONS,
@@ -171,6 +177,7 @@ class _Contents(NamedTuple):
     metadata: dict[str, dict[str, str]]
     attachments: dict[str, bytes | None]  # data only when asked for
     topics: dict[int, str]  # channel id -> topic
+    encodings: dict[str, str]  # topic -> message encoding
     messages: list[tuple[str, int, bytes]]  # (topic, log_time, data), log-time order
     finished: bool
     note: str  # salvage: what was recovered and lost
@@ -231,6 +238,7 @@ def _read_finished(path: Path, topics: tuple[str, ...] | None, want_data: bool) 
             else:
                 attachments = dict.fromkeys(i.name for i in summary.attachment_indexes)
             channel_topics = {cid: ch.topic for cid, ch in summary.channels.items()}
+            encodings = {ch.topic: ch.message_encoding for ch in summary.channels.values()}
             messages: list[tuple[str, int, bytes]] = []
             if topics is not None:
                 present = [t for t in topics if t in channel_topics.values()]
@@ -243,7 +251,7 @@ def _read_finished(path: Path, topics: tuple[str, ...] | None, want_data: bool) 
                     ]
         except (McapError, struct.error, ValueError, UnicodeDecodeError) as exc:
             raise _fail(path, f"corrupt MCAP data: {exc}") from None
-    return _Contents(header, metadata, attachments, channel_topics, messages, True, "")
+    return _Contents(header, metadata, attachments, channel_topics, encodings, messages, True, "")
 
 
 def _records(data: memoryview, start: int) -> Iterator[tuple[int, int, int, memoryview]]:
@@ -289,6 +297,7 @@ def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -
     metadata: dict[str, dict[str, str]] = {}
     attachments: dict[str, bytes | None] = {}
     channel_topics: dict[int, str] = {}
+    encodings: dict[str, str] = {}
     messages: list[tuple[str, int, bytes]] = []
     chunks = 0
     good_end = header_end
@@ -298,6 +307,7 @@ def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -
     def take(record: Any) -> None:
         if isinstance(record, Channel):
             channel_topics[record.id] = record.topic
+            encodings[record.topic] = record.message_encoding
         elif isinstance(record, Message) and wanted is not None:
             topic = channel_topics.get(record.channel_id)
             if topic is None:
@@ -353,7 +363,9 @@ def _read_salvage(path: Path, topics: tuple[str, ...] | None, want_data: bool) -
         f"messages from {chunks} complete chunks; stopped at {stop}; bytes after "
         f"{good_end} of {len(raw)} are lost"
     )
-    return _Contents(header, metadata, attachments, channel_topics, messages, False, note)
+    return _Contents(
+        header, metadata, attachments, channel_topics, encodings, messages, False, note
+    )
 
 
 def _stream(body: memoryview) -> ReadDataStream:
@@ -380,7 +392,49 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _decode_state(path: Path, messages: list[tuple[int, bytes]], nq: int, nv: int) -> dict:
+def _decode_state(
+    path: Path, messages: list[tuple[int, bytes]], nq: int, nv: int, encoding: str
+) -> dict:
+    if encoding == "protobuf":
+        return _decode_state_protobuf(path, messages, nq, nv)
+    if encoding != "json":
+        raise _fail(path, f"{TOPIC_ROBOT_STATE} has message encoding {encoding!r}")
+    return _decode_state_json(path, messages, nq, nv)
+
+
+def _decode_state_protobuf(path: Path, messages: list[tuple[int, bytes]], nq: int, nv: int) -> dict:
+    """Format 2: every message has one fixed layout (:mod:`ca_biped.logs.protobuf`)."""
+    try:
+        family = P.robot_state_family(nq, nv, len(C.JOINT_NAMES))
+        cols = family.decode([data for _, data in messages])
+    except ValueError as exc:
+        raise _fail(path, f"{TOPIC_ROBOT_STATE}: {exc} (qpos {nq}, qvel {nv} values)") from None
+
+    def columns(*paths: str) -> np.ndarray:
+        return np.column_stack([cols[p] for p in paths]) if messages else np.zeros((0, len(paths)))
+
+    legs = C.LEGS
+    return {
+        "step": cols["step"].astype(np.int64),
+        "time_s": np.array([t for t, _ in messages], dtype=np.float64) / 1e9,
+        "qpos": cols["qpos"],
+        "qvel": cols["qvel"],
+        "joint_positions": cols["joints.position"],
+        "joint_velocities": cols["joints.velocity"],
+        "joint_torques": cols["joints.torque"],
+        "reference": cols["joints.reference"],
+        "pd_error": cols["joints.pd_error"],
+        "base_state": columns(*(f"base.{c}" for c in BASE_STATE_COLUMNS)),
+        "foot_normal_force": columns(*(f"feet.{s}.normal_force" for s in legs)),
+        "foot_tangential_force": columns(*(f"feet.{s}.tangential_force" for s in legs)),
+        "foot_in_contact": columns(*(f"feet.{s}.in_contact" for s in legs)).astype(bool),
+        "com_position": columns("com.x", "com.z"),
+        "com_velocity": columns("com.vx", "com.vz"),
+    }
+
+
+def _decode_state_json(path: Path, messages: list[tuple[int, bytes]], nq: int, nv: int) -> dict:
+    """Format 1: one JSON object per sample."""
     n = len(messages)
     nj = len(C.JOINT_NAMES)
     out = {
@@ -484,6 +538,19 @@ def _decode_transitions(path: Path, messages: list[tuple[int, bytes]]) -> np.nda
     return np.array(rows, dtype=_transition_dtype(cause_len, note_len))
 
 
+def _check_format(path: Path, run: dict[str, Any]) -> None:
+    """Refuse a log format version this reader does not know (a log without the key, e.g.
+    a test's hand-made file, is read by its channels' encodings)."""
+    version = run.get("log_format")
+    if version is not None and version not in READABLE_FORMAT_VERSIONS:
+        readable = ", ".join(str(v) for v in READABLE_FORMAT_VERSIONS)
+        raise _fail(
+            path,
+            f"log format version {version!r} is not one this reader reads ({readable}); "
+            "a newer ca-biped wrote it",
+        )
+
+
 # ----------------------------------------------------------------------------- public API
 
 
@@ -499,8 +566,9 @@ def load_log(path: str | Path) -> RolloutLog:
 
     Raises:
         LogFormatError: The file does not exist, is not an MCAP file, is not a ca-biped
-            rollout log (wrong profile or no ``run`` metadata), is cut inside its header, or
-            lacks a needed channel. The message names the file and the problem.
+            rollout log (wrong profile or no ``run`` metadata), is of a log format version
+            this reader does not read, is cut inside its header, lacks a needed channel, or
+            has a malformed message. The message names the file and the problem.
     """
     p = Path(path)
     contents = _open(p, NEEDED_TOPICS)
@@ -513,6 +581,7 @@ def load_log(path: str | Path) -> RolloutLog:
         run: dict[str, Any] = {}
     else:
         run = _decode_metadata(Metadata("run", run_record), p)
+    _check_format(p, run)
     result_record = contents.metadata.get("result")
     result = (
         None if result_record is None else _decode_metadata(Metadata("result", result_record), p)
@@ -528,7 +597,8 @@ def load_log(path: str | Path) -> RolloutLog:
         by_topic[topic].append((log_time, data))
     nq = len(run.get("qpos_order", ())) or len(C.BASE_JOINT_NAMES) + len(C.JOINT_NAMES)
     nv = len(run.get("qvel_order", ())) or nq
-    state = _decode_state(p, by_topic[TOPIC_ROBOT_STATE], nq, nv)
+    encoding = contents.encodings.get(TOPIC_ROBOT_STATE, "json")
+    state = _decode_state(p, by_topic[TOPIC_ROBOT_STATE], nq, nv, encoding)
     phase = _decode_phase(p, by_topic[TOPIC_PHASE])
     transitions = _decode_transitions(p, by_topic[TOPIC_TRANSITIONS])
     # CA codes at each sample: the last /ca/phase message at or before the sample.

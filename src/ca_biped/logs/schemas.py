@@ -1,15 +1,17 @@
-"""JSON Schemas of every message type a rollout log uses.
+"""JSON Schemas of the JSON channels of a rollout log.
 
-Two families live here:
+(The state channels ``/robot_state``, ``/tf`` and ``/joint_states`` are protobuf since log
+format 2; their schemas are in :mod:`ca_biped.logs.protobuf`.) Two families live here:
 
-* Foxglove's well-known message types (``foxglove.FrameTransforms``, ``foxglove.SceneUpdate``,
-  ``foxglove.JointStates``), written for this project from the field tables Foxglove publishes
-  at https://docs.foxglove.dev/docs/sdk/schemas. The schema *names* and field names are the
-  interface that makes Foxglove's 3D panel, plot panel and state-transitions panel understand
-  the data, so they must match Foxglove's exactly; the descriptions are ours.
-* The project's own types (``ca_biped.RobotState``, ``ca_biped.GaitPhase``,
-  ``ca_biped.Transition``), laid out so that Foxglove's panels can address every quantity by
-  a message path (e.g. ``/robot_state.joints.position[0]`` or ``/ca/phase.left.sub_phase``).
+* Foxglove's well-known message type ``foxglove.SceneUpdate``, written for this project
+  from the field tables Foxglove publishes at https://docs.foxglove.dev/docs/sdk/schemas
+  (the protobuf ones in :mod:`ca_biped.logs.protobuf` likewise). The schema *names* and
+  field names are the interface that makes Foxglove's 3D panel, plot panel and
+  state-transitions panel understand the data, so they must match Foxglove's exactly; the
+  descriptions are ours.
+* The project's own types (``ca_biped.GaitPhase``, ``ca_biped.Transition``), laid out so
+  that Foxglove's panels can address every quantity by a message path (e.g.
+  ``/ca/phase.left.sub_phase``).
 
 JSON conventions (Foxglove's JSON encoding): ``time`` is ``{"sec": uint32, "nsec": uint32}``,
 ``duration`` is ``{"sec": int32, "nsec": uint32}``; enums are encoded as their integer value;
@@ -25,10 +27,7 @@ from typing import Any, Final
 import orjson
 
 __all__ = [
-    "FRAME_TRANSFORMS",
     "GAIT_PHASE",
-    "JOINT_STATES",
-    "ROBOT_STATE",
     "SCENE_UPDATE",
     "SCHEMAS",
     "TRANSITION",
@@ -178,28 +177,6 @@ def _key_value_pair() -> Schema:
 
 
 # ----------------------------------------------------------------------------- Foxglove types
-
-
-def _frame_transform() -> Schema:
-    return _object(
-        "foxglove.FrameTransform",
-        "pose of a child frame in its parent frame",
-        {
-            "timestamp": _time("time of the transform"),
-            "parent_frame_id": _string("parent frame name"),
-            "child_frame_id": _string("child frame name"),
-            "translation": _vector3("child origin in the parent frame [m]"),
-            "rotation": _quaternion("child orientation in the parent frame"),
-        },
-    )
-
-
-def _frame_transforms() -> Schema:
-    return _object(
-        "foxglove.FrameTransforms",
-        "a set of frame transforms",
-        {"transforms": _array(_frame_transform(), "the transforms")},
-    )
 
 
 def _arrow_primitive() -> Schema:
@@ -373,102 +350,7 @@ def _scene_update() -> Schema:
     )
 
 
-def _joint_states() -> Schema:
-    joint = _object(
-        "foxglove.JointState",
-        "state of one revolute or prismatic joint",
-        {
-            "name": _string("joint name"),
-            "position": _number("angle [rad] or displacement [m]"),
-            "velocity": _number("rate [rad/s] or [m/s]"),
-            "acceleration": _number("acceleration [rad/s^2] or [m/s^2]"),
-            "effort": _number("torque [N*m] or force [N]"),
-        },
-        required=("name",),
-    )
-    return _object(
-        "foxglove.JointStates",
-        "states of a set of joints at one time",
-        {"timestamp": _time("time of the joint states"), "joints": _array(joint, "joints")},
-    )
-
-
 # ----------------------------------------------------------------------------- project types
-
-_JOINT_ARRAY = "six values in the run metadata's joint_order"
-
-
-def _six(description: str) -> Schema:
-    return {
-        **_array(_number(description), f"{description}; {_JOINT_ARRAY}"),
-        "minItems": 6,
-        "maxItems": 6,
-    }
-
-
-def _foot() -> Schema:
-    return _object(
-        "ca_biped.FootContact",
-        "ground reaction on one foot, world frame",
-        {
-            "normal_force": _number("vertical ground-reaction force [N]"),
-            "tangential_force": _number("horizontal ground-reaction force along +x [N]"),
-            "in_contact": _boolean("normal force above the contact threshold"),
-        },
-    )
-
-
-def _robot_state() -> Schema:
-    return _object(
-        "ca_biped.RobotState",
-        "the walker's full state at one control tick. qpos/qvel are exact; body poses, "
-        "forces, torques and the centre of mass are one physics step older (MuJoCo computes "
-        "them at the start of a step)",
-        {
-            "timestamp": _time("simulation time"),
-            "step": _integer("physics steps since the start of the rollout", 0),
-            "base": _object(
-                "ca_biped.BaseState",
-                "planar floating base (trunk frame at the hips), world frame",
-                {
-                    "x": _number("forward position [m]"),
-                    "z": _number("height of the hips [m]"),
-                    "pitch": _number("trunk pitch, forward lean positive [rad]"),
-                    "vx": _number("forward velocity [m/s]"),
-                    "vz": _number("vertical velocity [m/s]"),
-                    "pitch_rate": _number("pitch rate [rad/s]"),
-                },
-            ),
-            "qpos": _array(
-                _number("generalised position"), "MuJoCo qpos (run metadata qpos_order)"
-            ),
-            "qvel": _array(
-                _number("generalised velocity"), "MuJoCo qvel (run metadata qvel_order)"
-            ),
-            "joints": _object(
-                "ca_biped.Joints",
-                "the six actuated joints",
-                {
-                    "position": _six("joint angle [rad]"),
-                    "velocity": _six("joint angular velocity [rad/s]"),
-                    "torque": _six("motor torque after limits [N*m]"),
-                    "reference": _six("controller target angle [rad]"),
-                    "pd_error": _six("target minus measured angle [rad]"),
-                },
-            ),
-            "feet": _object("ca_biped.Feet", "both feet", {"left": _foot(), "right": _foot()}),
-            "com": _object(
-                "ca_biped.CenterOfMass",
-                "whole-body centre of mass, world frame",
-                {
-                    "x": _number("forward position [m]"),
-                    "z": _number("height [m]"),
-                    "vx": _number("forward velocity [m/s]"),
-                    "vz": _number("vertical velocity [m/s]"),
-                },
-            ),
-        },
-    )
 
 
 def _leg_phase(leg: str) -> Schema:
@@ -532,18 +414,12 @@ def _transition() -> Schema:
     return schema
 
 
-FRAME_TRANSFORMS: Final[Schema] = _frame_transforms()
 SCENE_UPDATE: Final[Schema] = _scene_update()
-JOINT_STATES: Final[Schema] = _joint_states()
-ROBOT_STATE: Final[Schema] = _robot_state()
 GAIT_PHASE: Final[Schema] = _gait_phase()
 TRANSITION: Final[Schema] = _transition()
 
 #: Every schema by its exact name (the MCAP schema record's name).
-SCHEMAS: Final[dict[str, Schema]] = {
-    s["title"]: s
-    for s in (FRAME_TRANSFORMS, SCENE_UPDATE, JOINT_STATES, ROBOT_STATE, GAIT_PHASE, TRANSITION)
-}
+SCHEMAS: Final[dict[str, Schema]] = {s["title"]: s for s in (SCENE_UPDATE, GAIT_PHASE, TRANSITION)}
 
 
 def schema_bytes(name: str) -> bytes:

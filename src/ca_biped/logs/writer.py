@@ -1,43 +1,59 @@
 """Self-describing MCAP rollout logs: the writer.
 
-A log holds, per channel (JSON messages, JSON-Schema schemas from
-:mod:`ca_biped.logs.schemas`):
+A log (format 2, :data:`~ca_biped.logs.format.LOG_FORMAT_VERSION`) holds these channels:
 
-=================== ========================== =============================================
-topic               schema                     when
-=================== ========================== =============================================
-``/tf``             ``foxglove.FrameTransforms`` every logged sample: world -> each body
-``/joint_states``   ``foxglove.JointStates``   every logged sample
-``/robot_state``    ``ca_biped.RobotState``    every logged sample (the data the loader reads)
-``/scene``          ``foxglove.SceneUpdate``   at the start, then every ``scene_interval_s``
-``/ca/phase``       ``ca_biped.GaitPhase``     whenever either leg's CA code changes
-``/ca/transitions`` ``ca_biped.Transition``    every CA transition record, with its cause
-=================== ========================== =============================================
+=================== ============================ ========= ===================================
+topic               schema                       encoding  when
+=================== ============================ ========= ===================================
+``/robot_state``    ``ca_biped.RobotState``      protobuf  every logged sample (what the
+                                                           loader reads: the full state)
+``/tf``             ``foxglove.FrameTransforms`` protobuf  every ``display_interval_samples``-th
+                                                           sample: world -> each body
+``/joint_states``   ``foxglove.JointStates``     protobuf  with ``/tf``
+``/scene``          ``foxglove.SceneUpdate``     JSON      at the start, then every
+                                                           ``scene_interval_s``
+``/ca/phase``       ``ca_biped.GaitPhase``       JSON      whenever either leg's CA code changes
+``/ca/transitions`` ``ca_biped.Transition``      JSON      every CA transition, with its cause
+=================== ============================ ========= ===================================
 
 plus a ``run`` metadata record (written before the first step), a ``result`` metadata record
-(written at the end), and attachments (the model XML, the controller configuration).
+(written at the end), and attachments (the model XML, the controller configuration). JSON
+channels have JSON-Schema schemas (:mod:`ca_biped.logs.schemas`), protobuf channels a
+FileDescriptorSet (:mod:`ca_biped.logs.protobuf`); Foxglove reads both natively.
+
+Cost: in log format 1, building and encoding three JSON messages per sample and compressing
+them made logging at the default rate cost about half again the closed loop's time. Now the
+state channels are protobuf messages of fixed layout, which :mod:`ca_biped.logs.state_rows`
+fills from MuJoCo's arrays with raw buffer copies at the sample and encodes in bulk at the
+next chunk end, with the phase and transition messages made then too; chunks are LZ4
+(about half zstd's time). The viewing topics ``/tf`` and ``/joint_states`` need no more
+than a screen shows, so they go at a display rate (a rollout's ``display_rate_hz``, 50 Hz
+requested by default: every 2nd sample at the default log rate); everything an analysis
+reads is in ``/robot_state`` at the log rate.
 
 Determinism: every timestamp in the file is *simulation* time in integer nanoseconds,
 computed as ``step_count * round(timestep * 1e9)`` (never accumulated floats, never the
-wall clock; attachments carry time 0), JSON is produced by orjson with a fixed key order
-(metadata: sorted keys), so the same configuration and seed give a byte-identical file.
-Floats are written as the shortest repr that round-trips, so ``/robot_state`` (the channel
-the loader reads) gives back every float64 bit for bit; the viewing-only channels ``/tf``
-and ``/joint_states`` are rounded to 1e-5 (10 um, 10 urad), which keeps a simulated minute
-of walking at the default rate near 4.3 MB instead of 5.5 MB.
+wall clock; attachments carry time 0); JSON is produced by orjson with a fixed key order
+(metadata: sorted keys) and protobuf from fixed templates, so the same configuration and
+seed give a byte-identical file. Protobuf stores each float64 as its 8 bytes, so
+``/robot_state`` (and ``/tf``, ``/joint_states``) give back every float64 bit for bit.
 
 Crash safety: the file is written as ``NAME.mcap.active`` and renamed to ``NAME.mcap`` by
-:meth:`RolloutLogWriter.finish`; chunks are closed about once per simulated second, so a
-killed process leaves a ``.active`` file whose complete chunks :mod:`ca_biped.logs.reader`
-can salvage. :meth:`RolloutLogWriter.abort` removes the partial file.
+:meth:`RolloutLogWriter.finish`; chunks are closed about once per simulated second, and
+what was logged since the last chunk is written into it as the chunk closes, so a killed
+process leaves a ``.active`` file whose complete chunks :mod:`ca_biped.logs.reader` can
+salvage (losing, as before, the last simulated second at most).
+:meth:`RolloutLogWriter.abort` removes the partial file.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from enum import Enum
+from itertools import count, repeat
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Final
@@ -50,12 +66,15 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType
 from ca_biped import __version__
 from ca_biped import constants as C
 from ca_biped.control.interface import ControllerTelemetry, LegPhase
+from ca_biped.logs import protobuf as P
 from ca_biped.logs import schemas as S
 from ca_biped.logs.fast_writer import FastMessageWriter
 from ca_biped.logs.format import (
     ACTIVE_SUFFIX,
     LOG_FORMAT_VERSION,
+    MESSAGE_ENCODINGS,
     PROFILE,
+    SCHEMA_ENCODINGS,
     TOPIC_JOINT_STATES,
     TOPIC_PHASE,
     TOPIC_ROBOT_STATE,
@@ -65,6 +84,8 @@ from ca_biped.logs.format import (
     TOPICS,
     active_path_for,
 )
+from ca_biped.logs.scene import scene_entities
+from ca_biped.logs.state_rows import StateRows
 from ca_biped.logs.targets import (
     check_log_target,
     is_regular,
@@ -94,13 +115,14 @@ _UNITS: Final[dict[str, str]] = {
     "torque": "N*m",
     "slope": "deg",
 }
-_FLOOR_LENGTH_M: Final = 200.0  # drawn floor: from 30 m behind the origin to 170 m ahead
-_FLOOR_BEHIND_M: Final = 30.0
-_FLOOR_WIDTH_M: Final = 3.0
-_FLOOR_THICKNESS_M: Final = 0.02
-_FLOOR_RGBA: Final = (0.55, 0.6, 0.65, 1.0)
-_ZERO_DURATION: Final = {"sec": 0, "nsec": 0}
-_VIEW_SCALE: Final = 1e5  # /tf and /joint_states are rounded to multiples of 1 / this
+_JSON_SCALARS: Final = frozenset({str, int, float, bool, type(None)})
+_ABSENT: Final = object()
+_LOG_TIME: Final = operator.itemgetter(1)  # of an add_messages tuple
+_STATE, _PHASE, _TRANSITIONS = 0, 1, 2  # kinds of pending entries
+# LZ4, not zstd: on a default rollout it compressed the chunks in about half the time
+# (2.4 % of the closed loop's time less) for 16 % more bytes (3.4 instead of 2.9 MB per
+# simulated minute); Foxglove and the mcap readers take both.
+_CHUNK_COMPRESSION: Final = CompressionType.LZ4
 
 
 def encode_metadata(values: Mapping[str, Any]) -> dict[str, str]:
@@ -117,6 +139,8 @@ def encode_metadata(values: Mapping[str, Any]) -> dict[str, str]:
 
 def _plain(value: Any) -> Any:
     """A JSON-ready copy of a value: numpy scalars/arrays, enums, paths, tuples handled."""
+    if type(value) in _JSON_SCALARS:  # exact types: not an enum or a numpy scalar
+        return value
     if isinstance(value, Enum) and isinstance(value, str):
         return value.value  # a str-valued enum (a transition's cause) logs its value
     if value is None or isinstance(value, (bool, str)):
@@ -138,6 +162,12 @@ def _plain(value: Any) -> Any:
     return str(value)
 
 
+def _stamp(ns: int) -> dict[str, int]:
+    """A JSON ``time`` of a log time in integer ns."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
 def _leg_name(value: Any) -> str:
     if isinstance(value, Enum):
         value = value.name
@@ -148,72 +178,6 @@ def _leg_name(value: Any) -> str:
     if isinstance(value, str) and value.lower() in C.LEGS:
         return value.lower()
     raise ValueError(f"transition leg must be 0/1 or 'left'/'right', got {value!r}")
-
-
-def _vec(v: Sequence[float]) -> dict[str, float]:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
-
-
-def _quat(q_wxyz: Sequence[float]) -> dict[str, float]:
-    # MuJoCo quaternions are (w, x, y, z); Foxglove's are (x, y, z, w).
-    return {
-        "x": float(q_wxyz[1]),
-        "y": float(q_wxyz[2]),
-        "z": float(q_wxyz[3]),
-        "w": float(q_wxyz[0]),
-    }
-
-
-def _color(rgba: Sequence[float]) -> dict[str, float]:
-    return {"r": float(rgba[0]), "g": float(rgba[1]), "b": float(rgba[2]), "a": float(rgba[3])}
-
-
-def _pose(pos: Sequence[float], quat_wxyz: Sequence[float]) -> dict[str, Any]:
-    return {"position": _vec(pos), "orientation": _quat(quat_wxyz)}
-
-
-def _rotate(quat_wxyz: np.ndarray, vec: Sequence[float]) -> np.ndarray:
-    out = np.zeros(3)
-    mujoco.mju_rotVecQuat(out, np.asarray(vec, dtype=np.float64), quat_wxyz)
-    return out
-
-
-def _primitive(
-    kind: str,
-    pos: Sequence[float],
-    quat: Sequence[float],
-    size: Sequence[float],
-    rgba: Sequence[float],
-) -> tuple[str, dict[str, Any]]:
-    prim: dict[str, Any] = {"pose": _pose(pos, quat), "size": _vec(size)}
-    if kind == "cylinders":
-        prim["bottom_scale"] = 1.0
-        prim["top_scale"] = 1.0
-    prim["color"] = _color(rgba)
-    return kind, prim
-
-
-class _Views:
-    """Views into a simulation's MjData buffers (they persist for the life of MjData)."""
-
-    def __init__(self, sim: Simulation, jq: tuple[int, int], jv: tuple[int, int]) -> None:
-        d = sim.data
-        self.xpos = d.xpos[1:]
-        self.xquat = d.xquat[1:]
-        self.qpos = d.qpos
-        self.qvel = d.qvel
-        self.jq = d.qpos[jq[0] : jq[1]]
-        self.jv = d.qvel[jv[0] : jv[1]]
-        self.force = d.actuator_force
-        self.sensordata = d.sensordata
-        self.com = d.subtree_com[0]
-        self.com_vel = d.subtree_linvel[0]
-        nb, nj = self.xpos.shape[0], len(C.JOINT_NAMES)
-        # Scratch buffer for the rounded viewing values: [xpos | xquat | q, qdot, torque].
-        self.view = np.zeros(7 * nb + 3 * nj)
-        self.view_pos = self.view[: 3 * nb].reshape(nb, 3)
-        self.view_quat = self.view[3 * nb : 7 * nb].reshape(nb, 4)
-        self.view_joints = self.view[7 * nb :].reshape(3, nj)
 
 
 class RolloutLogWriter:
@@ -232,10 +196,14 @@ class RolloutLogWriter:
         scene_interval_s: Simulated time between repeated ``/scene`` messages [s].
         contact_threshold_n: Vertical force above which a foot is logged as in contact [N];
             give the simulation's own threshold if it was built with a non-default one.
+        display_interval_samples: The viewing topics (``/tf``, ``/joint_states``) are
+            published with every this-many-th state sample, the first one included (1:
+            with every sample); ``/robot_state`` always has every sample.
 
     Raises:
         FileExistsError: ``path`` or its ``.active`` file exists and ``overwrite`` is False.
         OSError: The directory is missing or not writable (nothing is left behind).
+        ValueError: An interval or size is out of range (checked before any file exists).
     """
 
     def __init__(
@@ -248,7 +216,13 @@ class RolloutLogWriter:
         flush_interval_s: float = 1.0,
         scene_interval_s: float = 2.0,
         contact_threshold_n: float = C.CONTACT_THRESHOLD_N,
+        display_interval_samples: int = 1,
     ) -> None:
+        every = display_interval_samples
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise ValueError(
+                f"display_interval_samples must be an integer >= 1 (state samples), got {every!r}"
+            )
         for name, value in (
             ("flush_interval_s", flush_interval_s),
             ("scene_interval_s", scene_interval_s),
@@ -270,7 +244,7 @@ class RolloutLogWriter:
         self._writer = FastMessageWriter(
             self._file,
             chunk_size=chunk_size_bytes,
-            compression=CompressionType.ZSTD,
+            compression=_CHUNK_COMPRESSION,
             index_types=IndexType.ALL,
             repeat_channels=True,
             repeat_schemas=True,
@@ -282,6 +256,8 @@ class RolloutLogWriter:
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self._threshold = float(contact_threshold_n)
+        self._display_every = int(every)
+        self._samples = 0  # state samples logged so far
         self._prepare(sim, flush_interval_s, scene_interval_s)
 
     # ----------------------------------------------------------------- set-up
@@ -295,78 +271,14 @@ class RolloutLogWriter:
         self._scene_every = max(1, round(scene_interval_s / float(m.opt.timestep)))
         self._next_flush = self._flush_every
         self._next_scene = self._scene_every
-        self._body_names = tuple(m.body(i).name for i in range(1, m.nbody))
-
-        def jid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name))
-
-        qadr = [int(m.jnt_qposadr[jid(n)]) for n in C.JOINT_NAMES]
-        vadr = [int(m.jnt_dofadr[jid(n)]) for n in C.JOINT_NAMES]
-        self._jq = (qadr[0], qadr[-1] + 1)  # consecutive (Simulation checks this)
-        self._jv = (vadr[0], vadr[-1] + 1)
-        self._bq = tuple(int(m.jnt_qposadr[jid(n)]) for n in C.BASE_JOINT_NAMES)
-        self._bv = tuple(int(m.jnt_dofadr[jid(n)]) for n in C.BASE_JOINT_NAMES)
-        trunk = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, C.TRUNK_BODY))
-        self._z0 = float(m.body_pos[trunk, 2])
-        act = [int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)) for n in C.ACTUATOR_NAMES]
-        self._act_idx: list[int] | None = None if act == list(range(m.nu)) else act
         self._qpos_order, self._qvel_order = self._dof_names(m)
         self._data = sim.data
-        self._views = _Views(sim, self._jq, self._jv)
-        self._grf_idx = []
-        for name in C.FOOT_FORCE_SENSORS:
-            sid = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name))
-            adr = int(m.sensor_adr[sid])
-            self._grf_idx.append((adr + 1, adr + 3))  # sensor layout: [found, fx, fy, fz]
-        self._build_templates()
-        self._scene_entities = self._build_scene(m)
+        self._rows = StateRows(sim, self._threshold)
+        # What was logged and is not written yet, in call (so time) order: (kind, log time
+        # [ns], display flag | phase values | transition records); state samples are rows.
+        self._pending: list[tuple[int, int, Any]] = []
+        self._scene_entities = scene_entities(m)
         self._last_codes: tuple[int, int] | None = None
-
-    def _build_templates(self) -> None:
-        """Message dicts reused for every sample: only their leaf values change.
-
-        orjson serialises a message immediately, so reusing the dicts is safe; the field
-        order of each template fixes the byte layout of the messages.
-        """
-        self._ts: dict[str, int] = {"sec": 0, "nsec": 0}
-        transforms = []
-        self._tf_slots = []
-        for name in self._body_names:
-            translation = {"x": 0.0, "y": 0.0, "z": 0.0}
-            rotation = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-            transforms.append(
-                {
-                    "timestamp": self._ts,
-                    "parent_frame_id": "world",
-                    "child_frame_id": name,
-                    "translation": translation,
-                    "rotation": rotation,
-                }
-            )
-            self._tf_slots.append((translation, rotation))
-        self._tf_msg = {"transforms": transforms}
-        self._js_slots = [
-            {"name": n, "position": 0.0, "velocity": 0.0, "effort": 0.0} for n in C.JOINT_NAMES
-        ]
-        self._js_msg = {"timestamp": self._ts, "joints": self._js_slots}
-        self._rs_base = dict.fromkeys(("x", "z", "pitch", "vx", "vz", "pitch_rate"), 0.0)
-        self._rs_joints: dict[str, list[float]] = {
-            key: [] for key in ("position", "velocity", "torque", "reference", "pd_error")
-        }
-        self._rs_feet = [
-            {"normal_force": 0.0, "tangential_force": 0.0, "in_contact": False} for _ in C.LEGS
-        ]
-        self._rs_com = dict.fromkeys(("x", "z", "vx", "vz"), 0.0)
-        self._rs_msg: dict[str, Any] = {
-            "timestamp": self._ts,
-            "step": 0,
-            "base": self._rs_base,
-            "qpos": [],
-            "qvel": [],
-            "joints": self._rs_joints,
-            "feet": dict(zip(C.LEGS, self._rs_feet, strict=True)),
-            "com": self._rs_com,
-        }
 
     @staticmethod
     def _dof_names(m: mujoco.MjModel) -> tuple[list[str], list[str]]:
@@ -381,86 +293,6 @@ class RolloutLogWriter:
             for k in range(nv):
                 vnames[int(m.jnt_dofadr[j]) + k] = name if nv == 1 else f"{name}[{k}]"
         return qnames, vnames
-
-    def _build_scene(self, m: mujoco.MjModel) -> list[dict[str, Any]]:
-        """Entities (without timestamps) drawing every geom in its body's frame."""
-        per_body: dict[int, dict[str, list[dict[str, Any]]]] = {}
-        floor_entity: dict[str, Any] | None = None
-        for g in range(m.ngeom):
-            gtype = int(m.geom_type[g])
-            body = int(m.geom_bodyid[g])
-            pos = m.geom_pos[g].copy()
-            quat = m.geom_quat[g].copy()
-            size = m.geom_size[g]
-            matid = int(m.geom_matid[g])
-            rgba = m.mat_rgba[matid] if matid >= 0 else m.geom_rgba[g]
-            prims: list[tuple[str, dict[str, Any]]] = []
-            if gtype == mujoco.mjtGeom.mjGEOM_PLANE:
-                # A plane is infinite; draw a long thin slab whose top face is the plane.
-                centre = pos + _rotate(
-                    quat, (_FLOOR_LENGTH_M / 2 - _FLOOR_BEHIND_M, 0.0, -_FLOOR_THICKNESS_M / 2)
-                )
-                dims = (_FLOOR_LENGTH_M, _FLOOR_WIDTH_M, _FLOOR_THICKNESS_M)
-                floor_entity = self._entity(
-                    "world" if body == 0 else m.body(body).name,
-                    m.geom(g).name or f"geom{g}",
-                    [_primitive("cubes", centre, quat, dims, _FLOOR_RGBA)],
-                    frame_locked=body != 0,
-                )
-                continue
-            if gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
-                prims.append(_primitive("spheres", pos, quat, [2 * size[0]] * 3, rgba))
-            elif gtype == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-                prims.append(_primitive("spheres", pos, quat, 2 * size[:3], rgba))
-            elif gtype == mujoco.mjtGeom.mjGEOM_BOX:
-                prims.append(_primitive("cubes", pos, quat, 2 * size[:3], rgba))
-            elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
-                dims = (2 * size[0], 2 * size[0], 2 * size[1])
-                prims.append(_primitive("cylinders", pos, quat, dims, rgba))
-            elif gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                # Foxglove has no capsule: a cylinder plus a sphere at each end.
-                r, half = float(size[0]), float(size[1])
-                prims.append(_primitive("cylinders", pos, quat, (2 * r, 2 * r, 2 * half), rgba))
-                for sign in (-1.0, 1.0):
-                    end = pos + _rotate(quat, (0.0, 0.0, sign * half))
-                    prims.append(_primitive("spheres", end, quat, (2 * r,) * 3, rgba))
-            else:  # meshes and height fields are not drawn
-                continue
-            bucket = per_body.setdefault(body, {})
-            for kind, prim in prims:
-                bucket.setdefault(kind, []).append(prim)
-        entities = []
-        if floor_entity is not None:
-            entities.append(floor_entity)
-        for body in sorted(per_body):
-            name = "world" if body == 0 else m.body(body).name
-            prims = [(k, p) for k, ps in per_body[body].items() for p in ps]
-            entities.append(self._entity(name, name, prims, frame_locked=body != 0))
-        return entities
-
-    @staticmethod
-    def _entity(
-        frame_id: str, entity_id: str, prims: list[tuple[str, dict[str, Any]]], frame_locked: bool
-    ) -> dict[str, Any]:
-        entity: dict[str, Any] = {
-            "frame_id": frame_id,
-            "id": entity_id,
-            "lifetime": _ZERO_DURATION,
-            "frame_locked": frame_locked,
-            "metadata": [],
-        }
-        for kind in (
-            "arrows",
-            "cubes",
-            "spheres",
-            "cylinders",
-            "lines",
-            "triangles",
-            "texts",
-            "models",
-        ):
-            entity[kind] = [p for k, p in prims if k == kind]
-        return entity
 
     # ----------------------------------------------------------------- properties
     @property
@@ -506,7 +338,8 @@ class RolloutLogWriter:
         Args:
             run: Run description (configuration, versions, ...); the writer adds the log
                 layout keys (``log_format``, ``joint_order``, ``qpos_order``, ``qvel_order``,
-                ``units``, ``timestep_s``, ``ns_per_step``, ``topics``).
+                ``units``, ``timestep_s``, ``ns_per_step``, ``topics``,
+                ``message_encodings``, ``display_interval_samples``).
             attachments: ``(name, media_type, data)`` triples, stored with time 0.
             step: Physics step count at the start (0 for a rollout from reset).
         """
@@ -515,11 +348,17 @@ class RolloutLogWriter:
         w.start(profile=PROFILE, library=f"ca-biped/{__version__}; {LIBRARY_IDENTIFIER}")
         schema_ids: dict[str, int] = {}
         for topic, schema_name in TOPICS.items():
+            encoding = MESSAGE_ENCODINGS[topic]
             if schema_name not in schema_ids:
-                schema_ids[schema_name] = w.register_schema(
-                    schema_name, "jsonschema", S.schema_bytes(schema_name)
+                data = (
+                    P.file_descriptor_set(schema_name)
+                    if encoding == "protobuf"
+                    else S.schema_bytes(schema_name)
                 )
-            cid = w.register_channel(topic, "json", schema_ids[schema_name])
+                schema_ids[schema_name] = w.register_schema(
+                    schema_name, SCHEMA_ENCODINGS[encoding], data
+                )
+            cid = w.register_channel(topic, encoding, schema_ids[schema_name])
             self._channels[topic] = cid
             self._sequence[cid] = 0
         meta = dict(run)
@@ -532,6 +371,8 @@ class RolloutLogWriter:
             timestep_s=float(self._model.opt.timestep),
             ns_per_step=self._ns_per_step,
             topics=TOPICS,
+            message_encodings=MESSAGE_ENCODINGS,
+            display_interval_samples=self._display_every,
         )
         w.add_metadata("run", encode_metadata(meta))
         for name, media_type, data in attachments:
@@ -547,12 +388,15 @@ class RolloutLogWriter:
     def log_scene(self, step: int) -> None:
         """Publish the bodies' shapes (static, in body frames) on ``/scene``."""
         self._require("started")
+        self._write_pending()  # keeps the chunk in time order
         ns, ts = self._time(step)
         entities = [{"timestamp": ts, **e} for e in self._scene_entities]
         self._add(TOPIC_SCENE, ns, {"deletions": [], "entities": entities})
 
     def log_state(self, sim: Simulation, telemetry: ControllerTelemetry) -> None:
-        """Publish ``/tf``, ``/joint_states`` and ``/robot_state`` for the current step.
+        """Publish ``/robot_state`` for the current step, and on every
+        ``display_interval_samples``-th call (the first one included) ``/tf`` and
+        ``/joint_states``.
 
         ``qpos``/``qvel`` are the current state; body poses, contact forces, torques and the
         centre of mass are those MuJoCo computed at the start of the last physics step
@@ -565,120 +409,122 @@ class RolloutLogWriter:
         self._require("started")
         if sim.data is not self._data:
             raise ValueError("log_state was given a different Simulation than the writer's")
-        # This runs at the log rate, so it works on views into MjData made once, reuses
-        # message templates, and converts arrays to Python floats with a few tolist calls.
-        step = sim.step_count
-        ns = step * self._ns_per_step
-        ts = self._ts
-        ts["sec"], ts["nsec"] = divmod(ns, 1_000_000_000)
-        force = self._log_view_topics(ns)
-        self._log_robot_state(ns, step, telemetry, force)
+        # At the log rate only the copies into a row happen here (StateRows explains why);
+        # the messages are made and written at the next chunk end.
+        display = self._samples % self._display_every == 0
+        self._rows.add(telemetry, display)
+        self._samples += 1
+        self._pending.append((_STATE, sim.step_count * self._ns_per_step, display))
+        if self._rows.full:
+            self._write_pending()
 
-    def _log_view_topics(self, ns: int) -> np.ndarray:
-        """``/tf`` and ``/joint_states`` at ``ns``; returns the actuator torques [N*m]."""
-        # /tf and /joint_states are for viewing: rounded to 1e-5 (10 um, 10 urad), which
-        # halves their compressed size. /robot_state keeps every float64 exactly.
-        v = self._views
-        np.multiply(v.xpos, _VIEW_SCALE, out=v.view_pos)
-        np.multiply(v.xquat, _VIEW_SCALE, out=v.view_quat)
-        np.multiply(v.jq, _VIEW_SCALE, out=v.view_joints[0])
-        np.multiply(v.jv, _VIEW_SCALE, out=v.view_joints[1])
-        force = v.force if self._act_idx is None else v.force[self._act_idx]
-        np.multiply(force, _VIEW_SCALE, out=v.view_joints[2])
-        buf = v.view
-        np.rint(buf, out=buf)
-        np.divide(buf, _VIEW_SCALE, out=buf)
-        for (tr, rot), p, q in zip(
-            self._tf_slots, v.view_pos.tolist(), v.view_quat.tolist(), strict=True
+    def _write_pending(self) -> None:
+        """Make and write the messages of what was logged since the last call, in the order
+        it came (so in time order)."""
+        pending = self._pending
+        if not pending:
+            return
+        samples = [(ns, display) for kind, ns, display in pending if kind == _STATE]
+        times = [ns for ns, _ in samples]
+        shown = [i for i, (_, display) in enumerate(samples) if display]
+        state, transforms, joints = self._rows.encode(
+            [ns // self._ns_per_step for ns in times], times, shown
+        )
+        shown_times = [times[i] for i in shown]
+        channels, sequence = self._channels, self._sequence
+        out: list[tuple[int, int, bytes | memoryview, int, int]] = []
+        for topic, stamps, datas in (
+            (TOPIC_ROBOT_STATE, times, state),
+            (TOPIC_TF, shown_times, transforms),
+            (TOPIC_JOINT_STATES, shown_times, joints),
         ):
-            tr["x"], tr["y"], tr["z"] = p
-            rot["w"], rot["x"], rot["y"], rot["z"] = q  # MuJoCo (w,x,y,z) -> Foxglove keys
-        self._add(TOPIC_TF, ns, self._tf_msg)
-        for slot, a, b, c in zip(self._js_slots, *v.view_joints.tolist(), strict=True):
-            slot["position"] = a
-            slot["velocity"] = b
-            slot["effort"] = c
-        self._add(TOPIC_JOINT_STATES, ns, self._js_msg)
-        return force
+            channel = channels[topic]
+            first = sequence[channel]
+            sequence[channel] = first + len(datas)
+            out += zip(repeat(channel), stamps, datas, stamps, count(first), strict=False)
+        for kind, ns, data in pending:
+            if kind == _PHASE:
+                out.append(self._numbered(TOPIC_PHASE, ns, self._phase_message(ns, data)))
+            elif kind == _TRANSITIONS:
+                stamp = _stamp(ns)
+                for record in data:
+                    message = self._transition_message(stamp, record)
+                    out.append(self._numbered(TOPIC_TRANSITIONS, ns, message))
+        # In time order; a stable sort keeps each topic's order, and at one time the order
+        # of logging: the state topics, then the phase, then the transitions.
+        out.sort(key=_LOG_TIME)
+        self._writer.add_messages(out)
+        pending.clear()
 
-    def _log_robot_state(
-        self, ns: int, step: int, telemetry: ControllerTelemetry, force: np.ndarray
-    ) -> None:
-        """``/robot_state`` at ``ns``: every float64 exactly."""
-        v = self._views
-        qpos = v.qpos.tolist()
-        qvel = v.qvel.tolist()
-        sd = v.sensordata.tolist()
-        com = v.com.tolist()
-        mujoco.mj_subtreeVel(self._model, self._data)  # fills subtree_* only; dynamics unaffected
-        comv = v.com_vel.tolist()
-        (q0, q1), (v0, v1) = self._jq, self._jv
-        ix, iz, ip = self._bq
-        vx, vz, vp = self._bv
-        base = self._rs_base
-        base["x"] = qpos[ix]
-        base["z"] = qpos[iz] + self._z0
-        base["pitch"] = qpos[ip]
-        base["vx"] = qvel[vx]
-        base["vz"] = qvel[vz]
-        base["pitch_rate"] = qvel[vp]
-        msg = self._rs_msg
-        msg["step"] = step
-        msg["qpos"] = qpos
-        msg["qvel"] = qvel
-        joints = self._rs_joints
-        joints["position"] = qpos[q0:q1]
-        joints["velocity"] = qvel[v0:v1]
-        joints["torque"] = force.tolist()
-        joints["reference"] = telemetry.reference_rad.tolist()
-        joints["pd_error"] = telemetry.pd_error_rad.tolist()
-        threshold = self._threshold
-        for foot, (ifx, ifz) in zip(self._rs_feet, self._grf_idx, strict=True):
-            # The sensor gives the foot's force on the floor; the reaction is its negative.
-            normal = -sd[ifz]
-            foot["normal_force"] = normal
-            foot["tangential_force"] = -sd[ifx]
-            foot["in_contact"] = normal > threshold
-        c = self._rs_com
-        c["x"], c["z"], c["vx"], c["vz"] = com[0], com[2], comv[0], comv[2]
-        self._add(TOPIC_ROBOT_STATE, ns, msg)
+    def _numbered(self, topic: str, ns: int, data: bytes) -> tuple[int, int, bytes, int, int]:
+        """An add_messages tuple for ``topic`` at ``ns``, with the topic's next sequence."""
+        channel = self._channels[topic]
+        seq = self._sequence[channel]
+        self._sequence[channel] = seq + 1
+        return channel, ns, data, ns, seq
 
     def log_phase(self, step: int, legs: tuple[LegPhase, LegPhase]) -> None:
-        """Publish both legs' CA state on ``/ca/phase``."""
+        """Publish both legs' CA state on ``/ca/phase`` (written with the pending samples)."""
         self._require("started")
-        ns, ts = self._time(step)
-        payload: dict[str, Any] = {"timestamp": ts}
-        for side, leg in zip(C.LEGS, legs, strict=True):
-            code = int(leg.code)
-            predicted = None if leg.predicted_code is None else int(leg.predicted_code)
+        values = tuple(
+            (
+                int(leg.code),
+                str(leg.sub_phase),
+                None if leg.predicted_code is None else int(leg.predicted_code),
+                float(leg.phase_fraction),
+                float(leg.cycle_fraction),
+            )
+            for leg in legs
+        )
+        self._pending.append((_PHASE, step * self._ns_per_step, values))
+        self._last_codes = (values[0][0], values[1][0])
+
+    def _phase_message(self, ns: int, values: tuple[tuple[Any, ...], ...]) -> bytes:
+        payload: dict[str, Any] = {"timestamp": _stamp(ns)}
+        for side, (code, sub_phase, predicted, phase_fraction, cycle_fraction) in zip(
+            C.LEGS, values, strict=True
+        ):
             payload[side] = {
                 "code": code,
                 "bits": format(code, "04b"),
-                "sub_phase": str(leg.sub_phase),
+                "sub_phase": sub_phase,
                 "predicted_code": predicted,
                 "predicted_bits": None if predicted is None else format(predicted, "04b"),
-                "phase_fraction": float(leg.phase_fraction),
-                "cycle_fraction": float(leg.cycle_fraction),
+                "phase_fraction": phase_fraction,
+                "cycle_fraction": cycle_fraction,
             }
-        self._add(TOPIC_PHASE, ns, payload)
-        self._last_codes = (int(legs[0].code), int(legs[1].code))
+        return orjson.dumps(payload)
 
     def log_transitions(self, step: int, records: Iterable[Any]) -> None:
-        """Publish CA transition records (NamedTuples with ``_asdict`` or mappings).
+        """Publish CA transition records (NamedTuples with ``_asdict`` or mappings), written
+        with the pending samples.
 
         Raises:
             ValueError: A record's ``leg`` is neither 0/1 nor ``"left"``/``"right"``.
         """
         self._require("started")
-        ns, ts = self._time(step)
+        kept = []
         for record in records:
-            fields = record._asdict() if hasattr(record, "_asdict") else dict(record)
-            payload: dict[str, Any] = {"timestamp": ts}
-            for key, value in fields.items():
-                payload[str(key)] = _plain(value)
-            if "leg" in fields:
-                payload["leg"] = _leg_name(fields["leg"])
-            self._add(TOPIC_TRANSITIONS, ns, payload)
+            if not hasattr(record, "_asdict"):
+                record = dict(record)  # a NamedTuple is immutable; a mapping is copied
+                leg = record.get("leg", _ABSENT)
+            else:
+                leg = getattr(record, "leg", _ABSENT)
+            if leg is not _ABSENT:
+                _leg_name(leg)  # a bad leg raises here, not when the chunk is written
+            kept.append(record)
+        if kept:
+            self._pending.append((_TRANSITIONS, step * self._ns_per_step, kept))
+
+    @staticmethod
+    def _transition_message(stamp: dict[str, int], record: Any) -> bytes:
+        fields = record._asdict() if hasattr(record, "_asdict") else record
+        payload: dict[str, Any] = {"timestamp": stamp}
+        for key, value in fields.items():
+            payload[str(key)] = _plain(value)
+        if "leg" in fields:
+            payload["leg"] = _leg_name(fields["leg"])
+        return orjson.dumps(payload)
 
     def log_tick(
         self,
@@ -718,8 +564,10 @@ class RolloutLogWriter:
             self.log_transitions(step, transitions)
 
     def flush(self) -> None:
-        """End the current chunk and push it to the file (a salvage point)."""
+        """Write the pending samples, end the current chunk and push it to the file (a
+        salvage point)."""
         self._require("started")
+        self._write_pending()
         self._writer.flush()
 
     def finish(self, result: Mapping[str, Any]) -> int:
@@ -734,6 +582,7 @@ class RolloutLogWriter:
         """
         self._require("started")
         # End the data chunk first so that a salvaged copy keeps the result record too.
+        self._write_pending()
         self._writer.flush()
         self._writer.add_metadata("result", encode_metadata(result))
         self._writer.finish()
@@ -787,6 +636,7 @@ class RolloutLogWriter:
         if self._state == "open":  # nothing was written: nothing worth keeping
             self.abort()
             return
+        self._write_pending()
         self._writer.flush()
         self._file.close()
         self._state = "aborted"

@@ -27,6 +27,7 @@ from ca_biped import __version__
 from ca_biped import constants as C
 from ca_biped.control.config import load_controller_config
 from ca_biped.control.interface import GaitController
+from ca_biped.control.noise import Perturbation, check_scale
 from ca_biped.control.reference import SPEED_CLASSES
 from ca_biped.control.walking import CAWalkingController
 from ca_biped.exceptions import ConfigError
@@ -64,7 +65,9 @@ class RolloutOptions:
     Attributes:
         duration_s: Simulated time to run [s], > 0.
         seed: Seed of the controller's random generator (``np.random.default_rng(seed)``),
-            an int >= 0.
+            an int >= 0. It draws the initial-state offsets and the noise that
+            ``init_noise`` and ``noise`` ask for (:mod:`ca_biped.control.noise`); with both
+            0 (the default) it changes nothing.
         slope_deg: Terrain slope [deg], uphill positive, within +-``MAX_ABS_SLOPE_DEG``.
         push: A push on the trunk, or None.
         speed_class: One of :data:`SPEED_CLASSES`.
@@ -77,8 +80,20 @@ class RolloutOptions:
             request (100 Hz on a 250 Hz controller: every 3rd tick, 83.3 Hz; on a 200, 500
             or 1000 Hz controller exactly 100 Hz). The effective rate is the log's ``run``
             metadata ``log_rate_hz``. A rate above the control rate is an error.
+        display_rate_hz: Rate of the viewing-only topics ``/tf`` and ``/joint_states`` [Hz]
+            (what Foxglove's 3D panel animates; every analysis reads ``/robot_state``, which
+            keeps the log rate). They go with every ``m``-th state sample, ``m`` the nearest
+            integer to the log rate / ``display_rate_hz`` (halves round up, ``m >= 1``): the
+            default 50 Hz gives every 2nd sample at the default log rate (41.7 Hz) and 50 Hz
+            at full rate. ``None`` or 0, or a rate at or above the log rate, means with
+            every sample. The effective rate is the log's ``run`` metadata
+            ``display_rate_hz``.
         log_path: Log file (``*.mcap``), or None for no log.
         overwrite: Replace an existing log file.
+        init_noise: Scale of the initial-state perturbation, 0 (off, default) to
+            :data:`~ca_biped.control.noise.MAX_SCALE` times its nominal sizes.
+        noise: Scale of the per-tick IMU and motor-torque noise, 0 (off, default) to
+            :data:`~ca_biped.control.noise.MAX_SCALE` times its nominal sizes.
     """
 
     duration_s: float = 20.0
@@ -88,8 +103,11 @@ class RolloutOptions:
     speed_class: str = "Free"
     controller_config: Path | None = None
     log_rate_hz: float | None = 100.0
+    display_rate_hz: float | None = 50.0
     log_path: Path | None = None
     overwrite: bool = False
+    init_noise: float = 0.0
+    noise: float = 0.0
 
     def __post_init__(self) -> None:
         duration = _check_number("duration_s", self.duration_s, "s")
@@ -118,6 +136,8 @@ class RolloutOptions:
             raise ConfigError(
                 f"speed_class {self.speed_class!r} is unknown; valid: {', '.join(SPEED_CLASSES)}"
             )
+        check_scale("init_noise", self.init_noise)
+        check_scale("noise", self.noise)
         for name in ("controller_config", "log_path"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, Path):
@@ -130,6 +150,13 @@ class RolloutOptions:
                 raise ConfigError(
                     f"log_rate_hz = {rate!r} is out of range; valid: > 0 Hz, or 0/None for "
                     "every control tick"
+                )
+        if self.display_rate_hz is not None:
+            rate = _check_number("display_rate_hz", self.display_rate_hz, "Hz")
+            if rate < 0:
+                raise ConfigError(
+                    f"display_rate_hz = {rate!r} is out of range; valid: > 0 Hz, or 0/None "
+                    "for every logged sample"
                 )
         if self.log_path is not None and self.log_path.name.endswith(".active"):
             raise ConfigError(
@@ -160,6 +187,18 @@ class RolloutOptions:
             )
         return max(1, math.floor(ratio + 0.5))
 
+    def display_interval_samples(self, log_rate_hz: float) -> int:
+        """State samples between ``/tf`` and ``/joint_states`` messages (see
+        ``display_rate_hz``), for an effective log rate ``log_rate_hz`` [Hz]."""
+        if not self.display_rate_hz:
+            return 1
+        return max(1, math.floor(log_rate_hz / self.display_rate_hz + 0.5))
+
+    @property
+    def perturbation(self) -> Perturbation:
+        """What the seed draws (:mod:`ca_biped.control.noise`)."""
+        return Perturbation(initial_scale=self.init_noise, noise_scale=self.noise)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (file names only: paths differ between machines)."""
         push = self.push
@@ -175,6 +214,7 @@ class RolloutOptions:
             if self.controller_config is None
             else self.controller_config.name,
             "log_rate_hz": None if self.full_rate else float(self.log_rate_hz or 0.0),
+            "display_rate_hz": float(self.display_rate_hz or 0.0) or None,
         }
 
 
@@ -197,12 +237,13 @@ def make_controller(options: RolloutOptions) -> GaitController:
     """The walking controller for these options.
 
     Its parameters come from ``options.controller_config`` (the shipped tuned default when
-    None); ``options.speed_class`` selects the reference trajectories.
+    None); ``options.speed_class`` selects the reference trajectories;
+    ``options.perturbation`` says what the seed draws.
     """
     config = load_controller_config(options.controller_config)
     if config.speed_class != options.speed_class:
         config = config.replace(speed_class=options.speed_class)
-    return CAWalkingController(config)
+    return CAWalkingController(config, options.perturbation)
 
 
 @functools.lru_cache(maxsize=1)
@@ -247,6 +288,7 @@ def _run_metadata(
 ) -> dict[str, Any]:
     model_file = default_model_path()
     period = controller.control_period_steps
+    log_rate_hz = 1.0 / (interval_ticks * period * sim.timestep_s)
     return {
         "config": options.to_dict(),
         "seed": int(options.seed),
@@ -257,7 +299,8 @@ def _run_metadata(
         "controller": controller.config_dict(),
         "control_period_steps": int(period),
         "log_interval_ticks": int(interval_ticks),
-        "log_rate_hz": 1.0 / (interval_ticks * period * sim.timestep_s),
+        "log_rate_hz": log_rate_hz,
+        "display_rate_hz": log_rate_hz / options.display_interval_samples(log_rate_hz),
         "model_file": model_file.name,
         "model_sha256": model_sha256(model_file),
         "git_revision": _git_revision(),
@@ -325,7 +368,13 @@ def run_rollout(
     interval = options.log_interval_ticks(period, sim.timestep_s)
     writer = None
     if options.log_path is not None:
-        writer = RolloutLogWriter(options.log_path, sim, overwrite=options.overwrite)
+        log_rate_hz = 1.0 / (interval * period * sim.timestep_s)
+        writer = RolloutLogWriter(
+            options.log_path,
+            sim,
+            overwrite=options.overwrite,
+            display_interval_samples=options.display_interval_samples(log_rate_hz),
+        )
     try:
         if writer is not None:
             writer.start(

@@ -8,10 +8,12 @@ the raw figures.
 Figures: bare ``mj_step`` throughput (the reference, 1.0); the closed loop without
 logging (:func:`ca_biped.run.loop.run_loop` with no observer: the loop every rollout and
 study runs, nothing added), with MCAP logging at the default rate and at full rate; the
-real-time factor of the default rollout; log size per simulated minute; the reader's
-throughput; ELM vs RBF SVM vs linear training/prediction time and accuracy on one data set;
-the wall time of a Floquet computation and of the slope sweep with 1 and N workers
-(``--workers``, default the usable cores). The command line is :mod:`ca_biped.cli.bench`.
+logging overhead at the default rate, ``closed loop / logged - 1`` from interleaved pairs
+of equal simulated length; the real-time factor of the default rollout; log size per
+simulated minute; the reader's throughput; ELM vs RBF SVM vs linear training/prediction
+time and accuracy on one data set; the wall time of a Floquet computation and of the slope
+sweep with 1 and N workers (``--workers``, default the usable cores). The command line is
+:mod:`ca_biped.cli.bench`.
 
 ``--quick`` shortens everything so the whole command takes well under a minute (CI runs
 it, asserting only that every figure is produced, never a timing).
@@ -26,7 +28,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import mujoco
 import numpy as np
@@ -41,12 +43,17 @@ from ca_biped.sim.simulation import Simulation
 from ca_biped.studies.parallel import validate_workers
 
 __all__ = [
+    "LOGGING_OVERHEAD_MAX",
     "bare_steps_per_s",
     "closed_loop_steps_per_s",
     "format_table",
+    "logging_overhead",
     "machine_info",
     "run_benchmarks",
 ]
+
+#: Target: logging at the default rate adds at most this fraction of the closed loop's time.
+LOGGING_OVERHEAD_MAX: Final = 0.25
 
 
 def machine_info() -> dict[str, Any]:
@@ -130,6 +137,33 @@ def _paired(
         "reference_steps_per_s": statistics.median(refs),
         "steps_per_s": statistics.median(values),
         "ratio": statistics.median(ratios),
+    }
+
+
+def logging_overhead(seconds: float, folder: Path, repeats: int) -> dict[str, float]:
+    """What logging at the default rate costs: ``closed loop / logged - 1`` [fraction].
+
+    Interleaved pairs of the same simulated length (closed loop, then the logged default
+    rollout, :func:`_logged_rate`); the figure is the median of the per-pair ratios, so a
+    slow phase of a shared machine hits both halves of a pair. The logged side includes what
+    a logged rollout adds: its stride counter and the log's start and finish (about 1 % of a
+    60 s rollout).
+
+    Returns:
+        ``overhead`` (the median), the medians of both throughputs [steps/s] and the pairs.
+    """
+    ratios, loops, logged = [], [], []
+    for _ in range(repeats):
+        loop = closed_loop_steps_per_s(seconds)
+        rate, _ = _logged_rate(seconds, 100.0, folder)
+        loops.append(loop)
+        logged.append(rate)
+        ratios.append(loop / rate - 1.0)
+    return {
+        "overhead": statistics.median(ratios),
+        "closed_loop_steps_per_s": statistics.median(loops),
+        "logged_steps_per_s": statistics.median(logged),
+        "pairs": repeats,
     }
 
 
@@ -295,6 +329,10 @@ def run_benchmarks(
             entry = _paired(reference, logged, max(1, repeats // 2))
             entry["mb_per_sim_minute"] = statistics.median(sizes) / 1e6 * 60.0 / log_s
             out[name] = entry
+        say("logging overhead (closed loop vs logged default, paired)")
+        pairs = logging_overhead(log_s, folder, repeats)
+        out["logging_overhead"] = pairs.pop("overhead")
+        out["logging_overhead_pairs"] = pairs
         # Real-time factor of the default rollout (logging at the default rate).
         out["real_time_factor"] = out["logged_default"]["steps_per_s"] * 0.001
         say("log reader")
@@ -306,6 +344,7 @@ def run_benchmarks(
     out["targets"] = {
         "closed_loop_ratio_min": 0.50,
         "logged_default_ratio_min": 0.40,
+        "logging_overhead_max": LOGGING_OVERHEAD_MAX,
         "mb_per_sim_minute_max": 5.0,
         "elm_speedup_over_svm_min": 20.0,
         "stability_two_worker_speedup_min": 1.7,
@@ -327,6 +366,16 @@ def format_table(results: dict[str, Any]) -> str:
     ):
         e = results[key]
         rows.append((label, f"{e['steps_per_s']:,.0f} steps/s", f"{e['ratio']:.2f}", target))
+    pairs = results["logging_overhead_pairs"]
+    rows.append(
+        (
+            "logging overhead, default rate (closed loop / logged - 1, paired)",
+            f"{100 * results['logging_overhead']:.1f} % ({pairs['closed_loop_steps_per_s']:,.0f}"
+            f" vs {pairs['logged_steps_per_s']:,.0f} steps/s, {pairs['pairs']} pairs)",
+            "",
+            f"<= {100 * results['targets']['logging_overhead_max']:.0f} %",
+        )
+    )
     rows.append(
         (
             "real-time factor, default rollout",

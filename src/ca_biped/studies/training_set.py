@@ -111,6 +111,8 @@ def plan_training_set(
     speed_classes: Sequence[str] = ("Free",),
     log_rate_hz: float = 100.0,
     overwrite: bool = False,
+    init_noise: float = 0.0,
+    noise: float = 0.0,
 ) -> list[RolloutOptions]:
     """The rollouts of a varied training set.
 
@@ -118,7 +120,9 @@ def plan_training_set(
     is cut into ``count`` equal strata and each rollout draws one point from its own
     stratum (the strata shuffled). Distinct slopes matter: the controller's start is
     deterministic, so two rollouts on the same slope repeat each other exactly until a
-    push, and held out against each other they would inflate the test scores. Every
+    push, and held out against each other they would inflate the test scores. With
+    ``init_noise`` or ``noise`` > 0 (scales of :mod:`ca_biped.control.noise`) each seed also
+    draws its own start or sensor and motor noise, which varies every rollout further. Every
     other rollout (in shuffled order) is pushed once on the trunk for
     ``push_duration_s`` [s], forward or backward with a magnitude drawn from
     ``push_force_range_n`` [N], at a time drawn from the middle half of the rollout
@@ -159,6 +163,8 @@ def plan_training_set(
                 log_rate_hz=log_rate_hz,
                 log_path=folder / _log_name(i, seed + i, slope, speed, duration_s, push),
                 overwrite=overwrite,
+                init_noise=init_noise,
+                noise=noise,
             )
         )
     return plan

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ca_biped.control.config import ControllerConfig
+from ca_biped.control.noise import Perturbation
 from ca_biped.control.walking import CAWalkingController
 from ca_biped.exceptions import ConfigError
 from ca_biped.sim.model import ModelVariant
@@ -44,13 +45,16 @@ class WalkerSpec:
     Attributes:
         variant: Terrain slope and segment scaling of the model.
         controller: Controller parameters; the shipped default when None.
-        seed: Seed of the generator handed to ``controller.reset`` (the default controller
-            ignores it; it is kept so that every rollout here is explicitly seeded).
+        seed: Seed of the generator handed to ``controller.reset``; it draws what
+            ``perturbation`` asks for (nothing by default).
+        perturbation: Initial-state offsets and per-tick noise
+            (:mod:`ca_biped.control.noise`); none by default.
     """
 
     variant: ModelVariant = field(default_factory=ModelVariant)
     controller: ControllerConfig | None = None
     seed: int = 0
+    perturbation: Perturbation = field(default_factory=Perturbation)
 
     def __post_init__(self) -> None:
         if not isinstance(self.variant, ModelVariant):
@@ -61,6 +65,8 @@ class WalkerSpec:
             )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not isinstance(self.perturbation, Perturbation):
+            raise ConfigError(f"perturbation must be a Perturbation, got {self.perturbation!r}")
 
     @classmethod
     def on_slope(cls, slope_deg: float, controller: ControllerConfig | None = None) -> WalkerSpec:
@@ -74,7 +80,7 @@ class WalkerSpec:
     def build(self) -> tuple[Simulation, CAWalkingController]:
         """A new simulation and controller (not yet reset)."""
         sim = Simulation.from_file(variant=self.variant)
-        return sim, CAWalkingController(self.controller)
+        return sim, CAWalkingController(self.controller, self.perturbation)
 
     def rng(self) -> np.random.Generator:
         """The generator for ``controller.reset``."""
