@@ -14,6 +14,10 @@ Writes into ``--out DIR``:
 
 and prints a summary table on stdout. Progress goes to stderr.
 
+Every option is checked before the first stride: the numbers (each error names the option,
+its unit and valid range), ``--config`` (a readable file) and ``--out`` (writable; an
+earlier result there is replaced only with ``--force``, what is not a regular file never).
+
 :mod:`ca_biped.cli.main` registers it as ``Subcommand("stability", HELP, add_arguments,
 run)``; :func:`add_parser` adds it to any ``argparse`` sub-parsers object. The figures are
 drawn by :mod:`ca_biped.figures.stability_figures`.
@@ -33,7 +37,14 @@ from typing import Any, NamedTuple, TextIO
 import numpy as np
 
 from ca_biped.analysis.floquet import DEFAULT_EPS_VALUES, FloquetResult
-from ca_biped.cli.common import add_workers_argument, number
+from ca_biped.cli.common import (
+    add_force_argument,
+    add_workers_argument,
+    check_input_file,
+    check_output_dir,
+    integer,
+    number,
+)
 from ca_biped.constants import MAX_ABS_PUSH_N, MAX_ABS_SLOPE_DEG, MAX_PUSH_DURATION_S
 from ca_biped.control.config import ControllerConfig, load_controller_config
 from ca_biped.exceptions import ConfigError, SectionNotReachedError
@@ -66,6 +77,18 @@ __all__ = ["HELP", "add_arguments", "add_parser", "run"]
 HELP = "Floquet multipliers of the gait, slope, push and parameter sweeps, with figures"
 
 RESULTS_FILE = "stability.json"
+#: The figures, in the order of the module docstring (all but the first need a result).
+FIGURE_FILES = ("limit_cycles.png", "push_basin.png", "multipliers.png", "convergence.png")
+#: Largest perturbation size of a Jacobian column [m, rad, m/s, rad/s]: a central
+#: difference over more than this no longer measures the linearised map.
+MAX_EPS = 0.1
+_EPS_UNIT = "m, rad, m/s, rad/s"
+#: Upper bounds of the stride and iteration counts: far beyond any useful analysis, low
+#: enough that a typo does not start a run of days.
+MAX_STRIDES = 1000
+MAX_ITERATIONS = 1000
+MAX_PUSH_ITERATIONS = 30  # bisection steps: 1000 N / 2**30 is below a micronewton
+MAX_RECOVERY_STRIDES = 100
 # Largest spread of max|lambda| across perturbation sizes called "agreeing" in the summary.
 AGREEMENT_TOL = 0.05
 _QUICK_SLOPES = (-8.0, -4.0, 0.0, 4.0, 8.0)
@@ -75,8 +98,15 @@ _QUICK_VARIANTS = ("mass all +10%", "mass all -10%", "length thigh +10%", "lengt
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the ``stability`` options to a parser."""
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-    add_workers_argument(p, "processes for strides and sweeps")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output directory (created if needed)",
+    )
+    add_force_argument(p, f"overwrite an earlier {RESULTS_FILE} and figures in DIR")
+    add_workers_argument(p, "processes for strides and sweeps, >= 1")
     p.add_argument(
         "--quick",
         action="store_true",
@@ -93,7 +123,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-slopes", action="store_true", help="skip the slope sweep")
     p.add_argument("--no-pushes", action="store_true", help="skip the push-recovery sweep")
     p.add_argument("--no-robustness", action="store_true", help="skip the parameter sweep")
-    p.add_argument("--config", type=Path, metavar="FILE", help="controller configuration file")
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="controller configuration file, JSON (default: the shipped tuned one)",
+    )
     p.add_argument("--no-figures", action="store_true", help="write the JSON only")
     _add_analysis_arguments(p)
     _add_push_arguments(p)
@@ -107,8 +142,8 @@ def _add_analysis_arguments(p: argparse.ArgumentParser) -> None:
         nargs="+",
         default=list(DEFAULT_EPS_VALUES),
         metavar="E",
-        help="perturbation sizes of the flat-ground Jacobians [m, rad, m/s, rad/s] "
-        "(default 1e-4 3e-4 1e-3)",
+        help=f"perturbation sizes of the flat-ground Jacobians [{_EPS_UNIT}], each > 0 up to "
+        f"{MAX_EPS:g} (default 1e-4 3e-4 1e-3)",
     )
     p.add_argument(
         "--sweep-eps",
@@ -116,31 +151,37 @@ def _add_analysis_arguments(p: argparse.ArgumentParser) -> None:
         nargs="+",
         default=[DEFAULT_EPS_VALUES[0]],
         metavar="E",
-        help="perturbation sizes of the sweeps' Jacobians (default 1e-4)",
+        help=f"perturbation sizes of the sweeps' Jacobians [{_EPS_UNIT}], each > 0 up to "
+        f"{MAX_EPS:g} (default 1e-4)",
     )
     p.add_argument(
-        "--strides", type=int, default=30, metavar="N", help="strides a walk must complete"
+        "--strides",
+        type=integer(1, MAX_STRIDES, "strides"),
+        default=30,
+        metavar="N",
+        help=f"strides a walk must complete, 1 to {MAX_STRIDES} (default 30)",
     )
     p.add_argument(
         "--settle-strides",
-        type=int,
+        type=integer(1, MAX_STRIDES, "strides"),
         default=20,
         metavar="N",
-        help="strides walked before the return map is sampled (default 20)",
+        help=f"strides walked before the return map is sampled, 1 to {MAX_STRIDES} (default 20)",
     )
     p.add_argument(
         "--max-iter",
-        type=int,
+        type=integer(1, MAX_ITERATIONS, "iterations"),
         default=60,
         metavar="N",
-        help="return-map iterations for the fixed point (default 60)",
+        help=f"return-map iterations for the fixed point, 1 to {MAX_ITERATIONS} (default 60)",
     )
     p.add_argument(
         "--tol",
-        type=float,
+        type=number(f"[{_EPS_UNIT}]", 0.0, 1.0, low_open=True),
         default=1e-6,
         metavar="T",
-        help="fixed-point tolerance on the distance of successive section states (1e-6)",
+        help=f"fixed-point tolerance on the distance of successive section states "
+        f"[{_EPS_UNIT}], > 0 up to 1 (default 1e-6)",
     )
 
 
@@ -155,9 +196,9 @@ def _add_push_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--push-iterations",
-        type=int,
+        type=integer(0, MAX_PUSH_ITERATIONS, "steps"),
         metavar="N",
-        help="bisection steps per push point (default 8, --quick 5)",
+        help=f"bisection steps per push point, 0 to {MAX_PUSH_ITERATIONS} (default 8, --quick 5)",
     )
     p.add_argument(
         "--push-duration",
@@ -168,10 +209,11 @@ def _add_push_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--recovery-strides",
-        type=int,
+        type=integer(1, MAX_RECOVERY_STRIDES, "strides"),
         default=5,
         metavar="N",
-        help="strides after the push that count as recovered (default 5)",
+        help="strides after the push that count as recovered, 1 to "
+        f"{MAX_RECOVERY_STRIDES} (default 5)",
     )
 
 
@@ -200,21 +242,20 @@ class _Progress:
 
 
 def _check_args(args: argparse.Namespace) -> None:
+    """What the parser does not check, before any work: the worker count, the perturbation
+    sizes, the configuration file and the output folder."""
     validate_workers(args.workers, "--workers")
+    eps = number(f"[{_EPS_UNIT}]", 0.0, MAX_EPS, low_open=True)
     for name in ("eps", "sweep_eps"):
         for e in getattr(args, name):
-            if not (math.isfinite(e) and e > 0):
-                flag = "--" + name.replace("_", "-")
-                raise ConfigError(f"{flag} values must be finite and > 0, got {e!r}")
-    for name in ("strides", "settle_strides", "max_iter", "recovery_strides"):
-        if getattr(args, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    if args.push_iterations is not None and args.push_iterations < 0:
-        raise ConfigError(f"--push-iterations must be >= 0, got {args.push_iterations}")
-    if not (math.isfinite(args.tol) and args.tol > 0):
-        raise ConfigError(f"--tol must be finite and > 0, got {args.tol!r}")
-    if args.out.exists() and not args.out.is_dir():
-        raise ConfigError(f"--out {args.out} exists and is not a directory")
+            try:
+                eps(str(e))
+            except argparse.ArgumentTypeError as exc:
+                raise ConfigError(f"--{name.replace('_', '-')}: {exc}") from None
+    if args.config is not None:
+        check_input_file(args.config, "--config")
+    names = [RESULTS_FILE] if args.no_figures else [RESULTS_FILE, *FIGURE_FILES]
+    check_output_dir(args.out, names, force=args.force)
 
 
 def _complex_list(values: np.ndarray) -> list[list[float]]:
@@ -328,18 +369,19 @@ def _figures(
     ]
     if not cycles and flat_walk is not None and flat_walk.walked:
         cycles = [LimitCycle(0.0, "0 deg", flat_walk.hip_angle_rad, flat_walk.hip_rate_radps)]
-    written = [plot_limit_cycles(out / "limit_cycles.png", cycles)]
+    limit_cycles, push_basin, multipliers, convergence = (out / name for name in FIGURE_FILES)
+    written = [plot_limit_cycles(limit_cycles, cycles)]
     if pushes:
         points = [PushPoint(p.phase, p.direction, p.max_force_n) for p in pushes]
-        written.append(plot_push_basin(out / "push_basin.png", points, push_duration_s))
+        written.append(plot_push_basin(push_basin, points, push_duration_s))
     if flat is not None:
         est = flat.floquet
         sets = [
             MultiplierSet(e, r.multipliers, c.multipliers)
             for e, r, c in zip(flat.eps_values, est.report.results, est.consistent, strict=True)
         ]
-        written.append(plot_multipliers(out / "multipliers.png", sets, flat.empirical))
-        written.append(plot_convergence(out / "convergence.png", flat.fixed_point.history))
+        written.append(plot_multipliers(multipliers, sets, flat.empirical))
+        written.append(plot_convergence(convergence, flat.fixed_point.history))
     return written
 
 
@@ -418,8 +460,8 @@ def _slope_summary(slopes: list[SlopeResult]) -> list[str]:
     return lines
 
 
-def _push_summary(pushes: list[PushThreshold]) -> list[str]:
-    lines = ["", "== Push recovery (0.2 s on the trunk; largest force survived, N) =="]
+def _push_summary(pushes: list[PushThreshold], duration_s: float) -> list[str]:
+    lines = ["", f"== Push recovery ({duration_s:g} s on the trunk; largest force survived, N) =="]
     lines.append(f"{'phase %':>8} {'forward':>9} {'backward':>9}")
     for ph in sorted({p.phase for p in pushes}):
         row = {p.direction: p for p in pushes if p.phase == ph}
@@ -460,12 +502,12 @@ def _robust_summary(robust: list[RobustnessResult]) -> list[str]:
     return lines
 
 
-def _summary(study: _Study, timings: dict[str, float]) -> str:
+def _summary(study: _Study, timings: dict[str, float], push_duration_s: float) -> str:
     lines = _flat_summary(study.flat, study.flat_error)
     if study.slopes:
         lines += _slope_summary(study.slopes)
     if study.pushes:
-        lines += _push_summary(study.pushes)
+        lines += _push_summary(study.pushes, push_duration_s)
     if study.robust:
         lines += _robust_summary(study.robust)
     lines += ["", "== Wall times [s] =="]
@@ -682,7 +724,7 @@ def run(args: argparse.Namespace) -> int:
         )
         for fig in figures:
             progress(f"wrote {fig}")
-    sys.stdout.write(_summary(study, timer.timings))
+    sys.stdout.write(_summary(study, timer.timings, args.push_duration))
     return 0
 
 
