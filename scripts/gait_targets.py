@@ -80,19 +80,18 @@ def per_leg_stance(rec: WalkRecord, skip: int) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def grf_peaks(rec: WalkRecord, leg: int, skip: int) -> tuple[float, float, float]:
+def grf_peaks(rec: WalkRecord, leg: int, skip: int, weight_n: float) -> tuple[float, float, float]:
     """First peak, trough and second peak [body weights] of the mean stance vertical GRF of
     one foot, stance normalised 0..100 % (heel strike to toe-off); peaks: maxima of the
     first and the second half of stance, trough: the minimum between them."""
     f = rec.foot_normal_n[:, leg]
     ev = detect_gait_events(rec.time_s, f)
     tb = stride_table(ev)
-    bw = 70.0 * 9.81  # the model's weight [N]
     curves = []
     grid = np.linspace(0.0, 1.0, 101)
     for a, b in zip(tb.start_s[skip:], tb.toe_off_s[skip:], strict=True):
         if np.isfinite(b):
-            curves.append(np.interp(a + (b - a) * grid, rec.time_s, f) / bw)
+            curves.append(np.interp(a + (b - a) * grid, rec.time_s, f) / weight_n)
     m = np.mean(curves, axis=0)
     i1 = int(np.argmax(m[:50]))
     i2 = 50 + int(np.argmax(m[50:]))
@@ -156,7 +155,9 @@ def main(argv: list[str] | None = None) -> int:
     t_skip = float(detect_gait_events(rec.time_s, rec.foot_normal_n[:, 0]).heel_strikes_s[skip])
     flights = [heel_flights(rec, leg, t_skip) for leg in (0, 1)]
     stance_lr = per_leg_stance(rec, skip)
-    grf = [grf_peaks(rec, leg, skip) for leg in (0, 1)]
+    sim = Simulation()
+    weight_n = sim.total_mass_kg * float(-sim.model.opt.gravity[2])
+    grf = [grf_peaks(rec, leg, skip, weight_n) for leg in (0, 1)]
     plantar, plantar_human, dorsi = ankle_pushoff(rec, skip)
     figures = {
         "strides_without_falling": strides,

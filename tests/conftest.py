@@ -89,6 +89,7 @@ MODULE_TIERS: Final[dict[str, tuple[str, frozenset[str]]]] = {
     "test_stride_map.py": ("sim", _NONE),
     "test_walks.py": ("sim", frozenset({"test_bad_stride_counts_raise"})),
     "test_plots.py": ("sim", _NONE),  # its module fixtures log real walks
+    "test_ground_reaction_figure.py": ("sim", _NONE),  # its fixtures log walks; peaks: unit
     "test_stability.py": ("sim", _NONE),
     "test_classify.py": (
         "sim",  # its module fixtures run the dataset command's rollouts in worker processes
@@ -100,6 +101,10 @@ MODULE_TIERS: Final[dict[str, tuple[str, frozenset[str]]]] = {
                 "test_no_logs_is_an_error",
             }
         ),
+    ),
+    "test_cli_validation_offline.py": (
+        "unit",
+        frozenset({"test_report_figures_of_an_oddly_named_log_stay_inside_out"}),
     ),
     "test_cli.py": (
         "sim",  # the signal tests walk in a subprocess

@@ -112,7 +112,8 @@ def test_plot_command_writes_every_figure_and_prints_the_table(
     for joint in JOINTS:
         assert any(line.startswith(joint) for line in stdout.splitlines())
     assert (out / "error_analysis.csv").is_file() and (out / "error_analysis.json").is_file()
-    assert "5 of 5 figures drawn" in stdout
+    n = len(FIGURE_NAMES)
+    assert f"{n} of {n} figures drawn" in stdout
 
 
 def test_pdf_output_and_bad_format(walk: RolloutLog, tmp_path: Path) -> None:

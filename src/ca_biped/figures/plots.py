@@ -9,6 +9,8 @@ Automata and Classification Using ELM", one module each:
   stride (Fig. 3);
 * :mod:`~ca_biped.figures.human_comparison` - hip, knee and ankle over the normalised gait
   cycle against the normative band of Schwartz, Rozumalski & Trost (2008) (Fig. 5);
+* :mod:`~ca_biped.figures.ground_reaction` - each foot's vertical ground reaction over stance
+  in body weights against the human double-hump target ranges (issue 15);
 * :mod:`~ca_biped.figures.error_chart` - RMSE, MAE, Pearson r and Spearman rho per joint
   (Section 4); the numbers and their tables are :mod:`ca_biped.analysis.error_analysis`;
 * :mod:`~ca_biped.figures.ca_timeline` - both legs' CA codes over time with the transition
@@ -37,6 +39,7 @@ from ca_biped.exceptions import CaBipedError, LogFormatError, ModelError, NotEno
 from ca_biped.figures.ca_timeline import plot_ca_timeline
 from ca_biped.figures.error_chart import plot_error_analysis
 from ca_biped.figures.formats import DEFAULT_DPI, check_dpi, check_formats
+from ca_biped.figures.ground_reaction import plot_ground_reaction
 from ca_biped.figures.human_comparison import plot_human_comparison
 from ca_biped.figures.phase_portrait import plot_phase_portraits
 from ca_biped.figures.stick_diagram import plot_stick_diagram
@@ -50,6 +53,7 @@ FIGURE_NAMES: Final = (
     "phase_portrait",
     "stick_diagram",
     "human_comparison",
+    "ground_reaction",
     "error_analysis",
     "ca_timeline",
 )
@@ -179,6 +183,7 @@ def plot_log(
         "phase_portrait": lambda: plot_phase_portraits(loaded, inputs.need_cycles()),
         "stick_diagram": lambda: plot_stick_diagram(loaded, cycles=inputs.need_cycles()),
         "human_comparison": lambda: plot_human_comparison(loaded, inputs.need_metrics()),
+        "ground_reaction": lambda: plot_ground_reaction(loaded),
         "error_analysis": lambda: plot_error_analysis(inputs.need_analysis(), log_title(loaded)),
         "ca_timeline": lambda: plot_ca_timeline(loaded),
     }

@@ -4,7 +4,11 @@
 one sub-directory each) and writes one Markdown page, ``report.md``, and the same content
 as a self-contained ``report.html``, showing the figures with the run metadata, the gait
 measures and the error-analysis table. Figures that cannot be drawn are listed with the
-reason; a log that cannot be read is reported as such, and the others still are.
+reason; a log that cannot be read is reported as such, and the others still are. When no
+log can be read, nothing is written.
+
+A log's sub-directory is named after its file (:func:`figure_dir_names`), made safe: it
+always lies inside the output folder and never takes the name of the page's own files.
 
 The command is :mod:`ca_biped.cli.report`.
 """
@@ -19,18 +23,29 @@ from pathlib import Path
 from typing import Any, Final, NamedTuple
 
 from ca_biped.exceptions import LogFormatError
-from ca_biped.figures.formats import DEFAULT_DPI
+from ca_biped.figures.formats import DEFAULT_DPI, check_dpi, check_formats
 from ca_biped.figures.plots import PlotResult, plot_log
 
 __all__ = [
+    "REPORT_FILES",
     "LogReport",
     "ReportFiles",
     "build_report",
+    "figure_dir_names",
     "render_html",
     "render_markdown",
 ]
 
+#: The page's own files, written into the output folder next to the logs' sub-directories.
+REPORT_FILES: Final = ("report.md", "report.html")
 _WEB_FORMATS: Final = ("png", "svg")  # formats a browser shows inline
+_LOG_SUFFIXES: Final = (".mcap.active", ".mcap")
+# Characters kept in a sub-directory name besides letters and digits: nothing that is a
+# path separator, or that Markdown links and URLs would read specially (space, #, %, ?).
+_NAME_CHARS: Final = frozenset("-_+.")
+# Names no log's folder may take, casefolded (on a case-insensitive file system Report.md
+# is report.md): the page's files and their stems.
+_RESERVED: Final = frozenset(n.casefold() for f in REPORT_FILES for n in (f, Path(f).stem))
 
 _CAPTIONS: Final = {
     "phase_portrait": (
@@ -45,6 +60,15 @@ _CAPTIONS: Final = {
         "Joint angles over the normalised gait cycle (cf. paper Fig. 5): simulation "
         "mean ± 1 SD over strides against the human mean ± 1 SD."
     ),
+    "ground_reaction": (
+        "Vertical ground-reaction force per foot over stance (0 % heel strike, 100 % toe-off), "
+        "in body weights: simulation mean ± 1 SD over strides, first and second peak and the "
+        "trough between them marked. Grey boxes: the target ranges of issue 15 summarising "
+        "typical adult level walking (peaks 1.0-1.3 BW at about 20-30 % and 70-80 % of "
+        "stance, trough 0.6-0.9 BW at about 50 %; the double hump of Perry & Burnfield 2010, "
+        "Gait Analysis, ch. on ground reaction forces, and Winter 2009, Biomechanics and "
+        "Motor Control of Human Movement), not a normative data set."
+    ),
     "error_analysis": "Error analysis (cf. paper Section 4): RMSE, MAE, Pearson r, Spearman rho.",
     "ca_timeline": (
         "CA states over time (cf. paper Figs. 1 and 4): transition causes as markers, "
@@ -55,6 +79,7 @@ _TITLES: Final = {
     "phase_portrait": "Phase portraits",
     "stick_diagram": "Stick diagram",
     "human_comparison": "Comparison with human data",
+    "ground_reaction": "Vertical ground-reaction force",
     "error_analysis": "Error analysis (chart)",
     "ca_timeline": "CA timeline",
 }
@@ -86,11 +111,36 @@ class ReportFiles(NamedTuple):
 
 
 def _log_stem(path: Path) -> str:
+    """A folder name for a log's figures: its file name without the log suffix, every
+    character that is not a letter, a digit or one of ``-_+.`` replaced by ``_``, and no
+    leading dot (so never ``.``, ``..`` or a hidden folder); ``log`` when nothing is left,
+    and ``<name>_log`` when the name is one of :data:`REPORT_FILES` or their stems."""
     name = path.name
-    for suffix in (".mcap.active", ".mcap"):
+    for suffix in _LOG_SUFFIXES:
         if name.endswith(suffix):
-            return name[: -len(suffix)] or "log"
-    return path.stem or "log"
+            name = name[: -len(suffix)]
+            break
+    else:
+        name = path.stem
+    safe = "".join(c if c.isalnum() or c in _NAME_CHARS else "_" for c in name).lstrip(".")
+    if not safe:
+        return "log"
+    return f"{safe}_log" if safe.casefold() in _RESERVED else safe
+
+
+def figure_dir_names(log_paths: Sequence[str | Path]) -> tuple[str, ...]:
+    """The sub-directory of each log's figures, in order: :func:`_log_stem`, made unique
+    (``name_2``, ``name_3``, ... for logs of one name from different folders)."""
+    used: set[str] = set()
+    names = []
+    for raw in log_paths:
+        stem = _log_stem(Path(raw))
+        name, k = stem, 2
+        while name.casefold() in used:
+            name, k = f"{stem}_{k}", k + 1
+        used.add(name.casefold())
+        names.append(name)
+    return tuple(names)
 
 
 def build_report(
@@ -105,7 +155,8 @@ def build_report(
 
     Args:
         log_paths: Rollout logs, at least one.
-        out_dir: Output directory (created if needed); gets ``report.md``, ``report.html``.
+        out_dir: Output directory (created if needed); gets :data:`REPORT_FILES` and one
+            sub-directory per log (:func:`figure_dir_names`).
         formats: Figure formats (see :data:`ca_biped.figures.formats.FORMATS`).
         dpi: Raster resolution [dots per inch].
         title: Title of the page.
@@ -113,24 +164,21 @@ def build_report(
 
     Raises:
         ValueError: No logs, or bad formats or dpi.
+        LogFormatError: No log could be read (nothing was written; the message gives
+            each log's reason).
     """
     if not log_paths:
         raise ValueError("build_report needs at least one log file")
+    check_formats(formats)
+    check_dpi(dpi)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     say = report or (lambda _m: None)
-    used: set[str] = set()
     parts = []
-    for raw in log_paths:
+    for raw, name in zip(log_paths, figure_dir_names(log_paths), strict=True):
         path = Path(raw)
-        stem = _log_stem(path)
-        name, k = stem, 2
-        while name in used:  # two logs of one name from different folders
-            name, k = f"{stem}_{k}", k + 1
-        used.add(name)
         sub = out / name
         try:
-            result = plot_log(path, sub, formats, dpi, report=say)
+            result = plot_log(path, sub, formats, dpi, report=say)  # creates sub once read
         except LogFormatError as exc:
             say(f"{path}: unreadable: {exc}")
             parts.append(LogReport(path, sub, None, str(exc)))
@@ -139,8 +187,13 @@ def build_report(
         if error:
             say(f"{path}: {error}")
         parts.append(LogReport(path, sub, result, error))
-    md_path = out / "report.md"
-    html_path = out / "report.html"
+    if all(r.result is None for r in parts):
+        raise LogFormatError(
+            f"none of the {len(parts)} log(s) could be read, so nothing was written: "
+            + "; ".join(r.error for r in parts)
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    md_path, html_path = (out / name for name in REPORT_FILES)
     md_path.write_text(render_markdown(parts, out, title), encoding="utf-8")
     html_path.write_text(render_html(parts, out, title), encoding="utf-8")
     return ReportFiles(md_path, html_path, tuple(parts))
