@@ -342,8 +342,6 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
         return default_controller_config().replace(**values)
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from exc
-    except TypeError as exc:
-        raise ConfigError(f"{p}: {exc}") from exc
 
 
 def save_controller_config(
